@@ -1,0 +1,54 @@
+# Laptop / CI entry points. Everything installs itself: `make demo`, `make test`.
+SHELL := /bin/bash
+.DEFAULT_GOAL := build
+
+VENV      := .venv
+WS        := ros2_ws
+PY        := $(VENV)/bin/python
+VENV_OK   := $(VENV)/.installed
+BUILT     := $(WS)/install/.built
+PACKAGES  := snake_msgs snake_common snake_gait snake_sim snake_driver snake_record snake_analysis
+# Anything whose change needs colcon to run again (python sources are symlinked).
+BUILD_INPUTS := $(shell find $(PACKAGES) -type f \( -name package.xml -o -name setup.py \
+                  -o -name setup.cfg -o -name CMakeLists.txt -o -name '*.msg' -o -name '*.srv' \
+                  -o -name '*.action' -o -path '*/config/*' \) 2>/dev/null) requirements.lock
+ENV       := . $(WS)/setup.sh &&
+PYTEST_ARGS ?=
+
+.PHONY: build demo test bench lint format clean system-deps
+
+system-deps:
+	@bash tools/system_deps.sh
+
+$(VENV_OK): requirements.lock tools/pick_python.sh tools/fix_wheel_cmake.py | system-deps
+	@py=$$(sh tools/pick_python.sh) || exit 1; \
+	  echo "build: creating $(VENV) with $$py ($$($$py --version 2>&1))"; \
+	  rm -rf $(VENV) && $$py -m venv $(VENV)
+	$(VENV)/bin/python -m pip install --quiet --disable-pip-version-check -r requirements.lock
+	$(PY) tools/fix_wheel_cmake.py $(VENV)
+	@touch $@
+
+$(BUILT): $(VENV_OK) $(BUILD_INPUTS)
+	@echo "build: colcon build into $(WS)/"
+	@bash tools/colcon_build.sh
+	@touch $@
+
+build: $(BUILT)
+
+demo: build
+	@$(ENV) bash tools/demo.sh
+
+test: build
+	@$(ENV) python -m pytest tests $(PYTEST_ARGS)
+
+bench: build
+	@$(ENV) python benchmarks/run_all.py
+
+lint: build
+	@$(VENV)/bin/ruff check . && $(VENV)/bin/ruff format --check .
+
+format: build
+	@$(VENV)/bin/ruff format . && $(VENV)/bin/ruff check --fix .
+
+clean:
+	rm -rf $(VENV) $(WS)/build $(WS)/install $(WS)/log .pytest_cache .ruff_cache

@@ -1,0 +1,26 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>snake_analysis</name>
+  <version>0.1.0</version>
+  <description>The paper's experiments run through the node graph, offline analyses and plots.</description>
+  <maintainer email="snake-stack@example.org">Snake stack maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>snake_common</exec_depend>
+  <exec_depend>snake_msgs</exec_depend>
+  <exec_depend>snake_gait</exec_depend>
+  <exec_depend>snake_sim</exec_depend>
+  <exec_depend>snake_record</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,26 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>snake_driver</name>
+  <version>0.1.0</version>
+  <description>RS422 module-bus protocol, the bus_driver lifecycle node and the bus_emulator.</description>
+  <maintainer email="snake-stack@example.org">Snake stack maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>snake_common</exec_depend>
+  <exec_depend>snake_msgs</exec_depend>
+  <exec_depend>snake_sim</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>python3-serial</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,1 @@
+"""Concertina and rectilinear gaits, anchoring curves and quintic joint trajectories; the gait_planner node."""
