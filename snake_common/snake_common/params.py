@@ -8,8 +8,9 @@ name means the same everywhere.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
-from typing import Any, Iterable, Mapping
+from typing import Any
 
 PRESET = float("nan")  # a friction.* value of NaN means "take it from pipe.surface"
 
@@ -64,9 +65,7 @@ class ParamSpec:
 
     def check(self, value: Any) -> None:
         if self.choices is not None and value not in self.choices:
-            raise ParameterError(
-                f"{self.name}: {value!r} is not one of {', '.join(self.choices)}"
-            )
+            raise ParameterError(f"{self.name}: {value!r} is not one of {', '.join(self.choices)}")
         if isinstance(value, float) and math.isnan(value):
             if not (isinstance(self.default, float) and math.isnan(self.default)):
                 raise ParameterError(f"{self.name}: NaN is not allowed")
@@ -89,33 +88,85 @@ ROBOT = (
     _p("robot.module_width", 0.08, "w, module width", "m", min=0.005, max=1.0),
     _p("robot.module_mass", 0.271, "mass of one module", "kg", min=0.001, max=50.0),
     _p("robot.linear_stroke", 0.05, "stroke of a linear joint", "m", min=0.0, max=0.5),
-    _p("robot.revolute_limit", 1.5708, "|q| limit of a revolute joint", "rad", min=0.01, max=3.1416),
+    _p(
+        "robot.revolute_limit", 1.5708, "|q| limit of a revolute joint", "rad", min=0.01, max=3.1416
+    ),
     _p("robot.revolute_speed", 1.0472, "revolute speed at 6 V", "rad/s", min=0.001, max=100.0),
     _p("robot.linear_speed", 0.013, "linear joint speed", "m/s", min=0.0001, max=10.0),
-    _p("robot.servo_torque", 0.939, "revolute servo stall torque at 6 V", "N m", min=0.0, max=1000.0),
+    _p(
+        "robot.servo_torque",
+        0.939,
+        "revolute servo stall torque at 6 V",
+        "N m",
+        min=0.0,
+        max=1000.0,
+    ),
     _p("robot.linear_force", 42.0, "linear actuator maximum force", "N", min=0.0, max=10000.0),
     _p("supply_voltage", 8.0, "servo supply voltage", "V", min=0.0, max=24.0),
 )
 PIPE = (
     _p("pipe.shape", "rectangular", "pipe cross-section", choices=("rectangular", "circular")),
-    _p("pipe.diameter", 0.12, "d, pipe width (rectangular) or diameter (circular)", "m", min=0.01, max=10.0),
+    _p(
+        "pipe.diameter",
+        0.12,
+        "d, pipe width (rectangular) or diameter (circular)",
+        "m",
+        min=0.01,
+        max=10.0,
+    ),
     _p("pipe.slope_deg", 0.0, "pipe axis above horizontal", "deg", min=-90.0, max=90.0),
-    _p("pipe.surface", "dry", "surface preset for the friction.* defaults", choices=("dry", "oil", "lubricant")),
+    _p(
+        "pipe.surface",
+        "dry",
+        "surface preset for the friction.* defaults",
+        choices=("dry", "oil", "lubricant"),
+    ),
 )
 FRICTION_MODELS = ("coulomb", "viscous", "stiction", "stribeck")
 FRICTION = (
-    _p("friction.model", "", "friction law; empty = the surface preset's", choices=("",) + FRICTION_MODELS),
+    _p(
+        "friction.model",
+        "",
+        "friction law; empty = the surface preset's",
+        choices=("", *FRICTION_MODELS),
+    ),
     _p("friction.mu_coulomb", PRESET, "mu_c, F_c = mu_c F_N; NaN = preset", min=0.0, max=10.0),
     _p("friction.mu_static", PRESET, "mu_s, F_s = mu_s F_N; NaN = preset", min=0.0, max=10.0),
-    _p("friction.mu_viscous", PRESET, "mu_v, F_v = mu_v F_N v; NaN = preset", "s/m", min=0.0, max=1000.0),
-    _p("friction.stribeck_velocity", PRESET, "v_s of eq. (8); NaN = preset", "m/s", min=1e-6, max=10.0),
+    _p(
+        "friction.mu_viscous",
+        PRESET,
+        "mu_v, F_v = mu_v F_N v; NaN = preset",
+        "s/m",
+        min=0.0,
+        max=1000.0,
+    ),
+    _p(
+        "friction.stribeck_velocity",
+        PRESET,
+        "v_s of eq. (8); NaN = preset",
+        "m/s",
+        min=1e-6,
+        max=10.0,
+    ),
     _p("friction.stribeck_exponent", PRESET, "k of eq. (8); NaN = preset", min=0.1, max=10.0),
 )
 GAIT = (
     _p("gait.pattern", "concertina", "gait pattern", choices=("concertina", "rectilinear")),
-    _p("gait.anchor_curve", "triangular", "anchoring curve", choices=("triangular", "cycloid", "gaussian")),
+    _p(
+        "gait.anchor_curve",
+        "triangular",
+        "anchoring curve",
+        choices=("triangular", "cycloid", "gaussian"),
+    ),
     _p("gait.anchor_modules", 3, "f, anchoring modules", min=1, max=31, integer=True),
-    _p("gait.linear_protrusion", 0.05, "l, linear protrusion (<= robot.linear_stroke)", "m", min=0.0, max=0.5),
+    _p(
+        "gait.linear_protrusion",
+        0.05,
+        "l, linear protrusion (<= robot.linear_stroke)",
+        "m",
+        min=0.0,
+        max=0.5,
+    ),
     _p("gait.rate_hz", 100.0, "command stream rate", "Hz", min=1.0, max=2000.0),
 )
 

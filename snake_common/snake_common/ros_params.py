@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from typing import Callable, Iterable
+from collections.abc import Callable, Iterable
 
 from rcl_interfaces.msg import (
     FloatingPointRange,
@@ -26,9 +26,13 @@ def descriptor(spec: ParamSpec, read_only: bool = False) -> ParameterDescriptor:
     # enforced by the on-set validator only.
     nan_default = isinstance(spec.default, float) and math.isnan(spec.default)
     if spec.kind is float and not nan_default and spec.min is not None and spec.max is not None:
-        desc.floating_point_range = [FloatingPointRange(from_value=float(spec.min), to_value=float(spec.max))]
+        desc.floating_point_range = [
+            FloatingPointRange(from_value=float(spec.min), to_value=float(spec.max))
+        ]
     elif spec.kind is int and spec.min is not None and spec.max is not None:
-        desc.integer_range = [IntegerRange(from_value=int(spec.min), to_value=int(spec.max), step=1)]
+        desc.integer_range = [
+            IntegerRange(from_value=int(spec.min), to_value=int(spec.max), step=1)
+        ]
     return desc
 
 
