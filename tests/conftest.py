@@ -1,0 +1,52 @@
+"""Fixtures shared by every test: an isolated ROS domain and the graph harness."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from harness import Graph, HarnessError, claim_domain_id
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="session", autouse=True)
+def ros_domain() -> int:
+    """One ROS_DOMAIN_ID per test session (and per xdist worker), localhost only."""
+    domain = claim_domain_id()
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    return domain
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    outcome = yield
+    report = outcome.get_result()
+    graph = item.funcargs.get("graph") if hasattr(item, "funcargs") else None
+    if graph is not None and report.failed and graph.processes:
+        report.sections.append(("node processes", graph.output()))
+
+
+@pytest.fixture
+def graph(request):
+    """Start node processes and talk to them; all stopped cleanly at the end."""
+    harness = Graph(node_name=f"test_probe_{os.getpid()}")
+    problems: list[str] = []
+    try:
+        yield harness
+    finally:
+        problems = harness.stop_all()
+        harness.shutdown()
+    if problems:
+        raise HarnessError("\n\n".join(problems))
+
+
+@pytest.fixture
+def repo() -> Path:
+    return REPO

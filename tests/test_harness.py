@@ -1,0 +1,63 @@
+"""The harness itself, proven with real processes over real DDS."""
+
+import os
+import signal
+import sys
+from pathlib import Path
+
+import pytest
+from harness import HarnessError, claim_domain_id, format_param, ros_arguments, wait_until
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from samples import sample_messages
+
+PUBLISHER = str(Path(__file__).parent / "tools" / "publish_samples.py")
+LATCHED = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
+
+
+def test_session_has_its_own_localhost_domain(ros_domain):
+    assert os.environ["ROS_DOMAIN_ID"] == str(ros_domain)
+    assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    # A second claim in the same process gets a different id: ids are exclusive.
+    assert claim_domain_id() != ros_domain
+
+
+def test_ros_arguments_format_parameters_as_rcl_parses_them():
+    argv = ros_arguments({"a.b": 1.5, "flag": True, "s": "", "n": 3, "l": [1, 2]}, name="x")
+    assert argv == [
+        "--ros-args", "-p", "a.b:=1.5", "-p", "flag:=true", "-p", "s:=''",
+        "-p", "n:=3", "-p", "l:=[1,2]", "-r", "__node:=x",
+    ]  # fmt: skip
+    assert format_param("8") == "'8'"  # stays a string, not an int
+
+
+@pytest.mark.integration
+def test_every_snake_msgs_type_crosses_processes_intact(graph):
+    publisher = graph.start(sys.executable, PUBLISHER, ros=False)
+    publisher.wait_for_output("published all samples", timeout=20)
+    for topic, sent in sample_messages().items():
+        received = graph.wait_for_message(topic, type(sent), timeout=10, qos=LATCHED)
+        assert received == sent, topic
+
+
+@pytest.mark.integration
+def test_a_crashing_process_is_reported_with_its_output(graph):
+    crasher = graph.start(sys.executable, "-c", "raise SystemExit('boom 42')", ros=False)
+    wait_until(lambda: not crasher.running(), 10, "the process to exit")
+    graph.processes.remove(crasher)  # judged here, not at teardown
+    with pytest.raises(HarnessError, match="boom 42"):
+        crasher.assert_clean_exit()
+
+
+@pytest.mark.integration
+def test_stop_sends_sigint_and_reads_the_exit_code(graph):
+    code = "import signal,sys,time\nsignal.signal(signal.SIGINT, lambda *a: sys.exit(0))\nprint('ready', flush=True)\ntime.sleep(60)"
+    sleeper = graph.start(sys.executable, "-c", code, ros=False)
+    sleeper.wait_for_output("ready")
+    assert sleeper.stop(sig=signal.SIGINT) == 0
+
+
+def test_wait_until_times_out_with_the_reason():
+    with pytest.raises(HarnessError, match="the moon"):
+        wait_until(lambda: False, 0.05, "the moon")
