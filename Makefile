@@ -7,7 +7,8 @@ WS        := ros2_ws
 PY        := $(VENV)/bin/python
 VENV_OK   := $(VENV)/.installed
 BUILT     := $(WS)/install/.built
-PACKAGES  := snake_msgs snake_common snake_gait snake_sim snake_driver snake_record snake_analysis
+# Every folder at the root with a package.xml is a ROS 2 package of the stack.
+PACKAGES  := $(patsubst %/package.xml,%,$(wildcard */package.xml))
 # Anything whose change needs colcon to run again (python sources are symlinked).
 BUILD_INPUTS := $(shell find $(PACKAGES) -type f \( -name package.xml -o -name setup.py \
                   -o -name setup.cfg -o -name CMakeLists.txt -o -name '*.msg' -o -name '*.srv' \
@@ -20,7 +21,8 @@ PYTEST_ARGS ?=
 system-deps:
 	@bash tools/system_deps.sh
 
-$(VENV_OK): requirements.lock tools/pick_python.sh tools/fix_wheel_cmake.py | system-deps
+$(VENV_OK): requirements.lock tools/pick_python.sh tools/fix_wheel_cmake.py
+	@bash tools/system_deps.sh
 	@py=$$(sh tools/pick_python.sh) || exit 1; \
 	  echo "build: creating $(VENV) with $$py ($$($$py --version 2>&1))"; \
 	  rm -rf $(VENV) && $$py -m venv $(VENV)

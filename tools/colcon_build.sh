@@ -13,9 +13,10 @@ export CMAKE_PREFIX_PATH="$venv${CMAKE_PREFIX_PATH:+:$CMAKE_PREFIX_PATH}"
 export PYTHONWARNINGS="ignore::DeprecationWarning,ignore::UserWarning"
 cd "$root"
 mkdir -p "$ws/log"
-# Name the package folders: crawling the root would also find the copies of
-# package.xml under .venv/share and ros2_ws/install.
-packages=(snake_msgs snake_common snake_gait snake_sim snake_driver snake_record snake_analysis)
+# The packages are the root's folders with a package.xml; colcon must not crawl
+# the root itself, which would also find the copies under .venv/ and ros2_ws/.
+packages=()
+for manifest in */package.xml; do packages+=("$(dirname "$manifest")"); done
 colcon --log-base "$ws/log" build \
     --base-paths "${packages[@]}" \
     --build-base "$ws/build" --install-base "$ws/install" \

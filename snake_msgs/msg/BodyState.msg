@@ -1,6 +1,6 @@
 # Ground truth of the simulated body in the pipe frame "pipe"
 # (x along the pipe axis in the direction of travel, y lateral, origin at the start).
-std_msgs/Header header
+std_msgs/Header header                  # stamp: sim time; frame_id: "pipe"
 geometry_msgs/Point[] module_positions  # m, centre of each module, head first
 float64[] module_headings               # rad, heading of each module's axis from +x, CCW positive
 bool[] wall_contact                     # per module: touching a side wall

@@ -1,7 +1,7 @@
 # Progress of the gait that gait_planner is executing.
 uint8 PHASE_IDLE = 0        # no gait running (phase 0)
 
-std_msgs/Header header
+std_msgs/Header header               # stamp: ROS time of this state
 string pattern                      # "concertina" or "rectilinear" ("" when idle)
 string anchor_curve                 # "triangular", "cycloid" or "gaussian"
 uint32 cycle                        # 1-based index of the running cycle (0 = idle)

@@ -1,0 +1,55 @@
+# One service per node. Profiles:
+#   docker compose --profile sim up      the simulator stands in for the robot
+#   docker compose --profile robot up    the real robot on the RS422 adapter
+# Host networking so DDS discovery works with the rest of the lab's graph;
+# ROS_DOMAIN_ID comes from the caller's environment.
+x-node: &node
+  image: snake-stack:latest
+  build:
+    context: ..
+    dockerfile: docker/Dockerfile
+  network_mode: host
+  ipc: host
+  restart: unless-stopped
+  environment:
+    ROS_DOMAIN_ID: ${ROS_DOMAIN_ID:-0}
+    ROS_AUTOMATIC_DISCOVERY_RANGE: ${ROS_AUTOMATIC_DISCOVERY_RANGE:-SUBNET}
+  volumes:
+    - ../snake_common/config:/config:ro
+
+services:
+  gait_planner:
+    <<: *node
+    profiles: [sim, robot]
+    command: ["ros2", "run", "snake_gait", "gait_planner", "--ros-args", "--params-file", "/config/robot.yaml"]
+
+  kinematic_sim:
+    <<: *node
+    profiles: [sim]
+    command: ["ros2", "run", "snake_sim", "kinematic_sim", "--ros-args", "--params-file", "/config/robot.yaml"]
+
+  bus_driver:
+    <<: *node
+    profiles: [robot]
+    devices:
+      - ${SNAKE_BUS_DEVICE:-/dev/snake_bus}:/dev/snake_bus
+    command: ["ros2", "run", "snake_driver", "bus_driver", "--ros-args", "--params-file", "/config/robot.yaml",
+              "-p", "driver.port:=/dev/snake_bus", "-p", "driver.autostart:=true"]
+
+  recorder:
+    <<: *node
+    profiles: [sim, robot]
+    restart: "no"
+    volumes:
+      - ../snake_common/config:/config:ro
+      - ${SNAKE_BAG_DIR:-./bags}:/bags
+    command: ["ros2", "run", "snake_record", "recorder", "--ros-args", "--params-file", "/config/robot.yaml",
+              "-p", "recorder.output:=/bags"]
+
+  player:
+    <<: *node
+    profiles: [replay]
+    restart: "no"
+    volumes:
+      - ${SNAKE_BAG_DIR:-./bags}:/bags:ro
+    command: ["ros2", "run", "snake_record", "player", "--ros-args", "-p", "player.bag:=/bags/latest"]

@@ -1,0 +1,8 @@
+# rosdep keys the stack uses that rosdistro does not define; installed with pip.
+python3-mcap:
+  ubuntu:
+    pip:
+      packages: [mcap]
+  debian:
+    pip:
+      packages: [mcap]
