@@ -1,0 +1,164 @@
+"""Per-cycle head advance against the prediction of eq. (1)/(2).
+
+Cycle boundaries come from gait_state: cycle k runs from its first gait_state
+sample with cycle == k to the first later sample that shows another cycle (the
+next one, or idle). A last cycle without such a sample counts only when its
+final phase reported progress 1.
+
+Head travel comes from body_state.head_x (simulation, ground truth) or, on the
+real robot, from head_range: the sensor looks forward at a target ahead, so the
+advance is the decrease of the range. That estimate is averaged over a short
+window around each boundary (sensor noise) and assumes the sensor axis stays
+parallel to the pipe axis; a head heading theta shortens a true advance by the
+factor cos(theta) (1.5 % at 10 deg). docs/experiments.md lists the error terms.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from snake_analysis.recording import GaitSeries, RangeSeries, Recording, RecordingError
+
+RANGE_WINDOW_S = 0.1  # half width of the averaging window on head_range
+
+
+@dataclass(frozen=True)
+class CycleWindow:
+    cycle: int
+    t_start: float
+    t_end: float
+    predicted_m: float
+
+
+@dataclass(frozen=True)
+class CycleResult:
+    cycle: int
+    t_start: float
+    t_end: float
+    head_advance_m: float
+    predicted_m: float
+    backslide_m: float  # largest backward excursion of the head within the cycle
+    source: str  # "body_state" or "head_range"
+
+    @property
+    def ratio(self) -> float | None:
+        return self.head_advance_m / self.predicted_m if self.predicted_m > 0 else None
+
+    def to_dict(self) -> dict:
+        return {
+            "cycle": self.cycle,
+            "t_start": self.t_start,
+            "t_end": self.t_end,
+            "head_advance_m": self.head_advance_m,
+            "predicted_m": self.predicted_m,
+            "ratio": self.ratio,
+            "backslide_m": self.backslide_m,
+            "source": self.source,
+        }
+
+
+def cycle_windows(gait: GaitSeries) -> list[CycleWindow]:
+    """The completed cycles of a run, in order."""
+    cycle = np.asarray(gait.cycle, dtype=np.int64)
+    t = np.asarray(gait.t, dtype=float)
+    windows = []
+    i = 0
+    n = cycle.size
+    while i < n:
+        c = int(cycle[i])
+        if c == 0:
+            i += 1
+            continue
+        j = i
+        while j < n and cycle[j] == c:
+            j += 1
+        predicted = float(np.nanmedian(gait.predicted[i:j]))
+        if j < n:
+            windows.append(CycleWindow(c, float(t[i]), float(t[j]), predicted))
+        else:
+            last = j - 1
+            done = gait.phase[last] == gait.phase_count[last] and gait.phase_progress[last] >= 1.0
+            if done:
+                windows.append(CycleWindow(c, float(t[i]), float(t[last]), predicted))
+        i = j
+    return windows
+
+
+def _sample(t: np.ndarray, x: np.ndarray, at: float) -> float:
+    if at < t[0] or at > t[-1]:
+        raise RecordingError(f"no head data at t = {at:.3f} s (data {t[0]:.3f}..{t[-1]:.3f} s)")
+    return float(np.interp(at, t, x))
+
+
+def _range_at(r: RangeSeries, at: float, window: float) -> float:
+    ok = r.valid()
+    t, x = r.t[ok], r.range[ok]
+    if t.size == 0:
+        raise RecordingError("head_range has no valid reading")
+    near = np.abs(t - at) <= window
+    if near.any():
+        return float(np.median(x[near]))
+    return _sample(t, x, at)
+
+
+def _backslide(t: np.ndarray, x: np.ndarray, t0: float, t1: float) -> float:
+    inside = (t >= t0) & (t <= t1)
+    seg = x[inside]
+    if seg.size < 2:
+        return 0.0
+    return float(np.max(np.maximum.accumulate(seg) - seg))
+
+
+def analyse(rec: Recording, window: float = RANGE_WINDOW_S) -> list[CycleResult]:
+    """Advance per completed cycle, from body_state if recorded, else head_range."""
+    rec.require("gait")
+    windows = cycle_windows(rec.gait)
+    if not windows:
+        raise RecordingError(f"{rec.name or 'recording'}: no completed gait cycle")
+    results = []
+    if rec.body is not None:
+        t, x = rec.body.t, rec.body.head_x
+        for w in windows:
+            adv = _sample(t, x, w.t_end) - _sample(t, x, w.t_start)
+            back = _backslide(t, x, w.t_start, w.t_end)
+            results.append(
+                CycleResult(w.cycle, w.t_start, w.t_end, adv, w.predicted_m, back, "body_state")
+            )
+        return results
+    if rec.head_range is None:
+        raise RecordingError(f"{rec.name or 'recording'}: neither body_state nor head_range")
+    r = rec.head_range
+    ok = r.valid()
+    for w in windows:
+        adv = _range_at(r, w.t_start, window) - _range_at(r, w.t_end, window)
+        back = _backslide(r.t[ok], -r.range[ok], w.t_start, w.t_end)
+        results.append(
+            CycleResult(w.cycle, w.t_start, w.t_end, adv, w.predicted_m, back, "head_range")
+        )
+    return results
+
+
+def head_travel(rec: Recording) -> tuple[np.ndarray, np.ndarray, str]:
+    """Head travel since the start of the recording: (t, travel, source)."""
+    if rec.body is not None:
+        return rec.body.t, rec.body.head_x - rec.body.head_x[0], "body_state"
+    if rec.head_range is not None:
+        ok = rec.head_range.valid()
+        t, r = rec.head_range.t[ok], rec.head_range.range[ok]
+        if t.size:
+            return t, r[0] - r, "head_range"
+    raise RecordingError(f"{rec.name or 'recording'}: neither body_state nor head_range")
+
+
+def summarise(results: list[CycleResult]) -> dict:
+    measured = sum(r.head_advance_m for r in results)
+    predicted = sum(r.predicted_m for r in results)
+    return {
+        "cycles": [r.to_dict() for r in results],
+        "total_advance_m": measured,
+        "total_predicted_m": predicted,
+        "ratio": measured / predicted if predicted > 0 else None,
+        "source": results[0].source if results else None,
+    }

@@ -1,0 +1,106 @@
+"""Anchor stability: does an anchored module stay put while the front pushes?
+
+The paper follows one anchored module with image correlation. Here the same
+quantity comes from body_state: for every interval in which gait_state marks a
+module as anchored, the module's displacement along the pipe axis from where it
+was when the interval began. The tracked module of a run is the anchored one
+that moved most (the weakest point of the anchor).
+
+Threshold (documented in docs/experiments.md): an anchor fails when an anchored
+module slides by more than 5 % of the linear protrusion l (2.5 mm for l = 50 mm).
+The anchor is the abutment the front pushes off; what it gives way is lost from
+the stroke l, so 5 % of l bounds the loss of travel per push at 5 %, about the
+agreement the paper's experiment 1 can claim between prediction and
+measurement; 2.5 mm is also 15 pixels of the paper's 6 px/mm correlation, far
+above its resolution. The axial component is used because sliding down a slope
+and being pushed back by the front are both axial; the lateral motion of a
+module pressing into the wall is not a loss of anchorage.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from snake_analysis.recording import Recording, RecordingError
+
+THRESHOLD_FRACTION = 0.05  # of gait.linear_protrusion
+MIN_INTERVAL_S = 0.0
+
+
+def default_threshold(linear_protrusion: float) -> float:
+    return THRESHOLD_FRACTION * linear_protrusion
+
+
+@dataclass(frozen=True)
+class AnchorTrace:
+    module: int  # 1 = head
+    t: np.ndarray  # s, from the start of the anchored interval
+    displacement: np.ndarray  # m along the pipe axis, x(t) - x(t0)
+
+    @property
+    def max_abs(self) -> float:
+        return float(np.max(np.abs(self.displacement))) if self.displacement.size else 0.0
+
+
+@dataclass(frozen=True)
+class StabilityResult:
+    stable: bool
+    max_anchor_displacement_m: float
+    threshold_m: float
+    tracked: AnchorTrace | None
+    traces: list[AnchorTrace]
+
+    def to_dict(self) -> dict:
+        return {
+            "stable": self.stable,
+            "max_anchor_displacement_m": self.max_anchor_displacement_m,
+            "threshold_m": self.threshold_m,
+            "tracked_module": self.tracked.module if self.tracked else None,
+            "anchored_intervals": len(self.traces),
+        }
+
+
+def anchor_intervals(t: np.ndarray, anchored: np.ndarray) -> list[tuple[int, float, float]]:
+    """(module, t0, t1) for every run of consecutive samples with the module anchored."""
+    anchored = np.asarray(anchored, dtype=bool)
+    out = []
+    for m in range(anchored.shape[1]):
+        flags = np.concatenate([[False], anchored[:, m], [False]])
+        edges = np.flatnonzero(np.diff(flags.astype(np.int8)))
+        for start, stop in zip(edges[::2], edges[1::2], strict=True):
+            t0, t1 = float(t[start]), float(t[stop - 1])
+            if t1 - t0 >= MIN_INTERVAL_S:
+                out.append((m + 1, t0, t1))
+    return out
+
+
+def traces(rec: Recording, modules: set[int] | None = None) -> list[AnchorTrace]:
+    rec.require("gait", "body")
+    body, gait = rec.body, rec.gait
+    if gait.anchored.size == 0:
+        raise RecordingError(f"{rec.name or 'recording'}: gait_state has no anchored flags")
+    if body.positions.shape[1] < gait.anchored.shape[1]:
+        raise RecordingError("body_state has fewer modules than gait_state")
+    out = []
+    for module, t0, t1 in anchor_intervals(gait.t, gait.anchored):
+        if modules is not None and module not in modules:
+            continue
+        inside = (body.t >= t0) & (body.t <= t1)
+        if inside.sum() < 2:
+            continue
+        x = body.positions[inside, module - 1, 0]
+        out.append(AnchorTrace(module, body.t[inside] - t0, x - x[0]))
+    return out
+
+
+def analyse(rec: Recording, threshold_m: float, modules: set[int] | None = None) -> StabilityResult:
+    if not (threshold_m > 0):
+        raise ValueError(f"threshold must be positive, got {threshold_m}")
+    found = traces(rec, modules)
+    if not found:
+        raise RecordingError(f"{rec.name or 'recording'}: no anchored interval with body data")
+    tracked = max(found, key=lambda tr: tr.max_abs)
+    worst = tracked.max_abs
+    return StabilityResult(worst <= threshold_m, worst, threshold_m, tracked, found)
