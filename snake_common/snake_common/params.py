@@ -15,6 +15,9 @@ from typing import Any
 PRESET = float("nan")  # a friction.* value of NaN means "take it from pipe.surface"
 
 
+KIND_WORDS = {bool: "a boolean", int: "an integer", float: "a number", str: "a string"}
+
+
 class ParameterError(ValueError):
     """A parameter value that is out of range, of the wrong type or unknown."""
 
@@ -59,7 +62,7 @@ class ParamSpec:
             else:
                 value = str(value)
         except (TypeError, ValueError):
-            raise ParameterError(f"{self.name}: {value!r} is not a {kind.__name__}") from None
+            raise ParameterError(f"{self.name}: {value!r} is not {KIND_WORDS[kind]}") from None
         self.check(value)
         return value
 
