@@ -1,5 +1,6 @@
 # Laptop / CI entry points. Everything installs itself: `make demo`, `make test`.
 SHELL := /bin/bash
+.SHELLFLAGS := -o pipefail -c
 .DEFAULT_GOAL := build
 
 VENV      := .venv
@@ -26,7 +27,9 @@ $(VENV_OK): requirements.lock tools/pick_python.sh tools/fix_wheel_cmake.py
 	@py=$$(sh tools/pick_python.sh) || exit 1; \
 	  echo "build: creating $(VENV) with $$py ($$($$py --version 2>&1))"; \
 	  rm -rf $(VENV) && $$py -m venv $(VENV)
-	$(VENV)/bin/python -m pip install --quiet --disable-pip-version-check -r requirements.lock
+	@echo "build: pip install -r requirements.lock"
+	@$(VENV)/bin/python -m pip install --quiet --disable-pip-version-check -r requirements.lock 2>&1 \
+	  | { grep -v '^WARNING: Location .* is ignored' || true; }
 	$(PY) tools/fix_wheel_cmake.py $(VENV)
 	@touch $@
 
