@@ -19,5 +19,11 @@ setup(
     maintainer_email="snake-stack@example.org",
     description="Recorder and player of rosbag2-compatible MCAP bags.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={
+        "console_scripts": [
+            "recorder = snake_record.recorder_node:main",
+            "player = snake_record.player_node:main",
+            "snake-bag = snake_record.cli:main",
+        ]
+    },
 )

@@ -1,0 +1,130 @@
+"""Every conversion between ROS (rclpy) objects and the snake_record core lives here."""
+
+from __future__ import annotations
+
+import importlib
+import os
+from collections.abc import Iterable, Iterator
+from typing import Any, NamedTuple
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.duration import Duration
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    LivelinessPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+)
+from rclpy.serialization import deserialize_message
+
+from snake_record.bag import read_messages
+from snake_record.errors import BagReadError
+from snake_record.qos import INFINITE_NS, Qos
+
+_INFINITE_DURATION = Duration(nanoseconds=INFINITE_NS)
+
+
+def message_class(type_name: str) -> Any:
+    """The Python class of 'pkg/msg/Type' (also 'pkg/Type', 'pkg/action/Goal_Type', ...)."""
+    parts = type_name.split("/")
+    if len(parts) == 2:
+        parts = [parts[0], "msg", parts[1]]
+    if len(parts) != 3 or not all(parts):
+        raise BagReadError(f"not a ROS type name: {type_name!r}")
+    package, kind, name = parts
+    try:
+        module = importlib.import_module(f"{package}.{kind}")
+    except ImportError as exc:
+        raise BagReadError(f"cannot import {package}.{kind} for {type_name}: {exc}") from exc
+    # Action/service internals are attributes of the interface: Locomote_Feedback -> Locomote.
+    obj = getattr(module, name, None)
+    if obj is None and "_" in name:
+        obj = module
+        for part in name.split("_"):
+            obj = getattr(obj, part, None)
+            if obj is None:
+                break
+        if obj is not None and not hasattr(obj, "_TYPE_SUPPORT"):
+            obj = None
+    if obj is None:
+        raise BagReadError(f"{package}.{kind} has no type {name}")
+    return obj
+
+
+def type_hash_string(type_hash: Any) -> str:
+    """rclpy TypeHash -> 'RIHS01_<hex>' as rosbag2 stores it ('' when unknown)."""
+    text = str(type_hash)
+    return "" if text == "INVALID" else text
+
+
+def _ns(duration: Duration) -> int:
+    return min(int(duration.nanoseconds), INFINITE_NS)
+
+
+def qos_from_rclpy(profile: QoSProfile) -> Qos:
+    return Qos(
+        history=HistoryPolicy(profile.history).name.lower(),
+        depth=int(profile.depth),
+        reliability=ReliabilityPolicy(profile.reliability).name.lower(),
+        durability=DurabilityPolicy(profile.durability).name.lower(),
+        deadline_ns=_ns(profile.deadline),
+        lifespan_ns=_ns(profile.lifespan),
+        liveliness=LivelinessPolicy(profile.liveliness).name.lower(),
+        liveliness_lease_duration_ns=_ns(profile.liveliness_lease_duration),
+        avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions),
+    )
+
+
+def qos_to_rclpy(qos: Qos, depth: int | None = None) -> QoSProfile:
+    def duration(ns: int) -> Duration:
+        return _INFINITE_DURATION if ns >= INFINITE_NS else Duration(nanoseconds=ns)
+
+    return QoSProfile(
+        history=HistoryPolicy[qos.history.upper()],
+        depth=depth if depth is not None else qos.depth,
+        reliability=ReliabilityPolicy[qos.reliability.upper()],
+        durability=DurabilityPolicy[qos.durability.upper()],
+        deadline=duration(qos.deadline_ns),
+        lifespan=duration(qos.lifespan_ns),
+        liveliness=LivelinessPolicy[qos.liveliness.upper()],
+        liveliness_lease_duration=duration(qos.liveliness_lease_duration_ns),
+        avoid_ros_namespace_conventions=qos.avoid_ros_namespace_conventions,
+    )
+
+
+class DecodedMessage(NamedTuple):
+    topic: str
+    type: str
+    log_time_ns: int
+    message: Any
+
+
+def read_deserialized(
+    bag_dir: str | os.PathLike, topics: Iterable[str] | None = None
+) -> Iterator[DecodedMessage]:
+    """read_messages() with each message deserialized into its rclpy message class."""
+    classes: dict[str, Any] = {}
+    for topic, type_name, log_time_ns, data in read_messages(bag_dir, topics):
+        cls = classes.get(type_name) or classes.setdefault(type_name, message_class(type_name))
+        yield DecodedMessage(topic, type_name, log_time_ns, deserialize_message(data, cls))
+
+
+def diagnostic_array(
+    stamp, name: str, hardware_id: str, level: str, message: str, values: dict[str, Any]
+) -> DiagnosticArray:
+    levels = {
+        "ok": DiagnosticStatus.OK,
+        "warn": DiagnosticStatus.WARN,
+        "error": DiagnosticStatus.ERROR,
+    }
+    status = DiagnosticStatus(
+        level=levels[level],
+        name=name,
+        message=message,
+        hardware_id=hardware_id,
+        values=[KeyValue(key=k, value=str(v)) for k, v in values.items()],
+    )
+    array = DiagnosticArray(status=[status])
+    array.header.stamp = stamp
+    return array

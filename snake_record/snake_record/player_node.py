@@ -1,0 +1,283 @@
+"""player: replays a bag into the graph with its original timing.
+
+Rate factor, loop, start offset, topic filter and remap, /clock, pause/resume/step services, and
+per-topic publisher QoS from the bag's offered_qos_profiles (rosbag2's rule). Messages are
+published as the raw CDR bytes of the bag. A background thread keeps the schedule; the executor
+thread serves the services and the /clock timer. Without loop the node exits when every message
+is out and acknowledged.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from dataclasses import replace
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from snake_common.params import ParameterError, ParamSpec
+from snake_common.ros_params import declare
+from std_srvs.srv import Trigger
+
+from snake_record.bag import bag_metadata, iter_messages
+from snake_record.conversions import message_class, qos_to_rclpy
+from snake_record.errors import BagConfigError, BagError
+from snake_record.playback import PlaybackClock, parse_remaps
+from snake_record.qos import adapt_offer_to_recorded_offers
+from snake_record.selection import TopicSelection
+
+NAME = "player"
+DEFAULT_NAMESPACE = "/snake"
+SPECS = [
+    ParamSpec("player.bag", "", "bag directory to play (required)"),
+    ParamSpec("player.rate", 1.0, "playback speed factor", min=1e-3, max=1e3),
+    ParamSpec("player.loop", False, "start again at the end"),
+    ParamSpec(
+        "player.start_offset", 0.0, "skip this much of the bag's start", unit="s", min=0.0, max=1e9
+    ),
+    ParamSpec("player.regex", "", "play only topics fully matching this regex"),
+    ParamSpec(
+        "player.clock_rate_hz",
+        0.0,
+        "publish /clock with the bag time at this rate; 0 = no",
+        unit="Hz",
+        min=0.0,
+        max=1000.0,
+    ),
+    ParamSpec("player.start_paused", False, "wait for the resume (or step) service"),
+    ParamSpec(
+        "player.delay_s",
+        0.0,
+        "wait this long after start-up before playing",
+        unit="s",
+        min=0.0,
+        max=3600.0,
+    ),
+    ParamSpec(
+        "player.wait_for_subscribers",
+        0,
+        "before playing, wait until every publisher has this many subscriptions (10 s at most)",
+        min=0,
+        max=1000,
+        integer=True,
+    ),
+    ParamSpec(
+        "player.queue_depth",
+        1000,
+        "history depth of volatile publishers",
+        min=1,
+        max=1_000_000,
+        integer=True,
+    ),
+]
+ARRAYS = {
+    "player.topics": "play only these topics (empty = all)",
+    "player.exclude": "never play these topics",
+    "player.remap": "rename topics, each '/from:=/to'",
+}
+WAIT_FOR_SUBSCRIBERS_S = 10.0
+ACK_TIMEOUT_S = 5.0
+
+
+class PlayerNode(Node):
+    def __init__(self, **kwargs):
+        kwargs.setdefault("namespace", DEFAULT_NAMESPACE)
+        super().__init__(NAME, **kwargs)
+        self.params = declare(self, SPECS, read_only=[s.name for s in SPECS])
+        for name, text in ARRAYS.items():
+            self.declare_parameter(
+                name,
+                [""],
+                ParameterDescriptor(
+                    description=text, type=ParameterType.PARAMETER_STRING_ARRAY, read_only=True
+                ),
+            )
+            self.params[name] = [t for t in self.get_parameter(name).value if t]
+        if not self.params["player.bag"]:
+            raise BagConfigError("player.bag is required (the bag directory)")
+        self.bag = self.params["player.bag"]
+        self.metadata = bag_metadata(self.bag)
+        topics = tuple(self.params["player.topics"])
+        self.selection = TopicSelection(
+            topics=topics,
+            regex=self.params["player.regex"],
+            all=not (topics or self.params["player.regex"]),
+            exclude=tuple(self.params["player.exclude"]),
+            include_hidden=True,
+        )
+        self.remaps = parse_remaps(self.params["player.remap"])
+        self.publishers_by_topic = {}
+        for info in self.metadata.topics:
+            if not self.selection.wants(info.name):
+                continue
+            qos = adapt_offer_to_recorded_offers(info.offered_qos_profiles)
+            if qos.durability != "transient_local":
+                qos = replace(qos, depth=self.params["player.queue_depth"])
+            target = self.remaps.get(info.name, info.name)
+            self.publishers_by_topic[info.name] = self.create_publisher(
+                message_class(info.type), target, qos_to_rclpy(qos)
+            )
+            self.log().info(
+                f"will play {info.name}"
+                + (f" as {target}" if target != info.name else "")
+                + f" [{info.type}] {qos.reliability}/{qos.durability}"
+            )
+        if not self.publishers_by_topic:
+            raise BagConfigError(f"no topic of {self.bag} passes the topic filter")
+        self.start_ns = self.metadata.starting_time_ns + int(
+            self.params["player.start_offset"] * 1e9
+        )
+        self._cond = threading.Condition()
+        self._clock = PlaybackClock(
+            self.start_ns,
+            time.monotonic_ns(),
+            self.params["player.rate"],
+            paused=self.params["player.start_paused"],
+        )
+        self._step = False
+        self._stop = False
+        self.done = False
+        self.published = 0
+        self.error: BagError | None = None
+        for action in ("pause", "resume", "step"):
+            self.create_service(Trigger, f"~/{action}", getattr(self, f"_srv_{action}"))
+        if self.params["player.clock_rate_hz"] > 0:
+            self._clock_pub = self.create_publisher(Clock, "/clock", 10)
+            self.create_timer(1.0 / self.params["player.clock_rate_hz"], self._publish_clock)
+        self._thread = threading.Thread(target=self._run, name="playback", daemon=True)
+        self._thread.start()
+
+    def log(self):
+        """The node's logger, or a console-only one once the context is shut down (Ctrl-C)."""
+        return self.get_logger() if self.context.ok() else rclpy.logging.get_logger("snake_record")
+
+    # -- playback thread ---------------------------------------------------------------------
+    def _run(self) -> None:
+        try:
+            self._prepare()
+            while not self._stop:
+                self._play_once()
+                if not self.params["player.loop"] or self._stop:
+                    break
+                with self._cond:
+                    self._clock.jump(self.start_ns, time.monotonic_ns())
+            for publisher in self.publishers_by_topic.values():
+                publisher.wait_for_all_acked(rclpy.duration.Duration(seconds=ACK_TIMEOUT_S))
+            self.log().info(f"playback finished: {self.published} messages")
+        except BagError as exc:
+            self.error = exc
+        finally:
+            self.done = True
+
+    def _prepare(self) -> None:
+        deadline = time.monotonic() + self.params["player.delay_s"]
+        while not self._stop and time.monotonic() < deadline:
+            time.sleep(0.01)
+        wanted = self.params["player.wait_for_subscribers"]
+        if wanted:
+            give_up = time.monotonic() + WAIT_FOR_SUBSCRIBERS_S
+            while not self._stop and time.monotonic() < give_up:
+                counts = [p.get_subscription_count() for p in self.publishers_by_topic.values()]
+                if min(counts) >= wanted:
+                    break
+                time.sleep(0.01)
+            else:
+                self.log().warning(f"playing without {wanted} subscriber(s) on every topic")
+        with self._cond:  # the schedule starts now, not at construction
+            if not self._clock.paused:
+                self._clock.jump(self.start_ns, time.monotonic_ns())
+
+    def _play_once(self) -> None:
+        for _schema, channel, message in iter_messages(self.bag, list(self.publishers_by_topic)):
+            if message.log_time < self.start_ns:
+                continue
+            if not self._wait_until_due(message.log_time):
+                return
+            self.publishers_by_topic[channel.topic].publish(bytes(message.data))
+            self.published += 1
+
+    def _wait_until_due(self, bag_ns: int) -> bool:
+        with self._cond:
+            while not self._stop:
+                now = time.monotonic_ns()
+                if self._clock.paused:
+                    if self._step:
+                        self._step = False
+                        self._clock.jump(bag_ns, now)
+                        return True
+                    self._cond.wait(0.1)
+                    continue
+                due = self._clock.wall_time(bag_ns)
+                if due <= now:
+                    return True
+                self._cond.wait(min((due - now) / 1e9, 0.1))
+        return False
+
+    # -- services and timers -----------------------------------------------------------------
+    def _publish_clock(self) -> None:
+        with self._cond:
+            bag_now = self._clock.bag_time(time.monotonic_ns())
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(bag_now, 1_000_000_000)
+        self._clock_pub.publish(msg)
+
+    def _srv_pause(self, _request, response):
+        with self._cond:
+            self._clock.pause(time.monotonic_ns())
+            self._cond.notify_all()
+        response.success, response.message = True, "paused"
+        return response
+
+    def _srv_resume(self, _request, response):
+        with self._cond:
+            self._clock.resume(time.monotonic_ns())
+            self._cond.notify_all()
+        response.success, response.message = True, "playing"
+        return response
+
+    def _srv_step(self, _request, response):
+        with self._cond:
+            if not self._clock.paused:
+                response.success, response.message = False, "step needs the player paused"
+                return response
+            self._step = True
+            self._cond.notify_all()
+        response.success, response.message = True, "published the next message"
+        return response
+
+    def stop(self) -> None:
+        with self._cond:
+            self._stop = True
+            self._cond.notify_all()
+        self._thread.join(timeout=ACK_TIMEOUT_S + 1.0)
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = PlayerNode()
+        while rclpy.ok() and not node.done:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        if node.error is not None:
+            raise node.error
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (BagError, ParameterError) as exc:
+        print(f"{NAME}: error: {exc}", file=sys.stderr, flush=True)
+        code = 1
+    finally:
+        if node is not None:
+            node.stop()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    sys.exit(code)
+
+
+if __name__ == "__main__":
+    main()
