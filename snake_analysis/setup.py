@@ -19,5 +19,10 @@ setup(
     maintainer_email="snake-stack@example.org",
     description="The paper's experiments run through the node graph, offline analyses and plots.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={
+        "console_scripts": [
+            "snake-experiment = snake_analysis.cli:experiment_entry",
+            "snake-analyze = snake_analysis.cli:analyze_entry",
+        ]
+    },
 )

@@ -1,0 +1,264 @@
+"""The four analyses from recordings to summary dicts and figures (no rclpy).
+
+Shared by snake-experiment (after it recorded) and snake-analyze (any bag):
+both call analyse(kind, recordings, out_dir).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from snake_analysis import friction as fr
+from snake_analysis import locomotion, plots, stability
+from snake_analysis.recording import Recording, RecordingError
+from snake_analysis.results import SCHEMA_VERSION
+
+G = 9.81
+KINDS = ("locomotion", "friction", "rectilinear", "stability")
+# Firgelli L12 (100:1, 6 V class): 42 N at the stall current of 0.46 A; the
+# current-to-force estimate of the real robot (docs/experiments.md).
+L12_STALL_CURRENT_A = 0.46
+DEFAULTS = {
+    "robot.module_length": 0.13,
+    "robot.module_width": 0.08,
+    "robot.module_mass": 0.271,
+    "robot.linear_force": 42.0,
+    "pipe.diameter": 0.12,
+    "pipe.slope_deg": 0.0,
+    "gait.linear_protrusion": 0.05,
+}
+
+
+def _param(rec: Recording, name: str, fallback=None):
+    value = rec.parameters.get(name)
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return DEFAULTS.get(name, fallback) if fallback is None else fallback
+    return value
+
+
+def _base(kind: str, recordings: Sequence[Recording]) -> dict:
+    return {
+        "schema_version": SCHEMA_VERSION,
+        "experiment": kind,
+        "bags": [r.name for r in recordings],
+        "parameters": dict(recordings[0].parameters) if recordings else {},
+    }
+
+
+# --- locomotion ---------------------------------------------------------------------------
+
+
+def analyse_locomotion(recordings: Sequence[Recording], out: Path) -> dict:
+    if len(recordings) != 1:
+        raise RecordingError("locomotion analyses one bag")
+    rec = recordings[0]
+    results = locomotion.analyse(rec)
+    summary = _base("locomotion", recordings)
+    summary.update(locomotion.summarise(results))
+    figures = []
+    if rec.joint_states is not None or rec.joint_commands is not None:
+        figures.append(plots.joint_time_courses(rec, out / "joint_time_courses.png"))
+    t, travel, source = locomotion.head_travel(rec)
+    figures.append(plots.head_travel(t, travel, summary["cycles"], out / "head_travel.png", source))
+    if rec.body is not None and rec.gait is not None:
+        figures.append(
+            plots.body_snapshots(
+                rec,
+                out / "body_snapshots.png",
+                cycle=results[0].cycle,
+                module_length=_param(rec, "robot.module_length"),
+                module_width=_param(rec, "robot.module_width"),
+                pipe_width=_param(rec, "pipe.diameter"),
+            )
+        )
+    summary["figures"] = [p.name for p in figures]
+    return summary
+
+
+# --- friction -------------------------------------------------------------------------------
+
+
+def friction_samples(
+    rec: Recording, head: int = 0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
+    """(velocity, resistance force along sgn(v), normal force, source) of the head module.
+
+    Simulation (body_state): v and the friction force on the head module; the
+    force on a module opposes its motion, so the paper's F_f (signed with v)
+    is its negative. The normal force is the floor's m g cos(slope) plus the
+    wall normal force body_state reports.
+
+    Real robot (module_states only): v from the derivative of the head's linear
+    joint, the force from the module's current with the L12's force constant,
+    F = F_max (I - I_rest) / (I_stall - I_rest) with I_rest the median current
+    while the joint is at rest; the normal force is the weight m g cos(slope).
+    """
+    mass = float(_param(rec, "robot.module_mass"))
+    slope = math.radians(float(_param(rec, "pipe.slope_deg")))
+    weight = mass * G * math.cos(slope)
+    if rec.body is not None:
+        b = rec.body
+        v = b.velocity[:, head]
+        force = -b.friction_force[:, head]
+        normal = weight + np.abs(b.normal_force[:, head])
+        return v, force, normal, "body_state"
+    if rec.modules is None:
+        raise RecordingError(f"{rec.name}: neither body_state nor module_states")
+    m = rec.modules
+    t = m.t
+    x = m.linear_position[:, head]
+    current = m.current[:, head].astype(float)
+    ok = np.isfinite(x) & np.isfinite(current)
+    t, x, current = t[ok], x[ok], current[ok]
+    if t.size < 5:
+        raise RecordingError(f"{rec.name}: too few module_states samples")
+    v = np.gradient(x, t)
+    at_rest = np.abs(v) < 1e-4
+    i_rest = float(np.median(current[at_rest])) if at_rest.any() else float(current.min())
+    f_max = float(_param(rec, "robot.linear_force"))
+    gain = f_max / max(L12_STALL_CURRENT_A - i_rest, 1e-3)
+    force = np.sign(v) * np.maximum(current - i_rest, 0.0) * gain
+    return v, force, np.full_like(v, weight), "module_states current"
+
+
+def analyse_friction(recordings: Sequence[Recording], out: Path, criterion: str = "bic") -> dict:
+    vs, fs, ns, sources = [], [], [], set()
+    for rec in recordings:
+        v, f, n, source = friction_samples(rec)
+        vs.append(v)
+        fs.append(f)
+        ns.append(n)
+        sources.add(source)
+    v, f, n = np.concatenate(vs), np.concatenate(fs), np.concatenate(ns)
+    moving = np.abs(v) > 1e-6
+    if moving.sum() < 10:
+        raise RecordingError("the head module hardly moved: no friction data")
+    result = fr.analyse(v[moving], f[moving], n[moving], criterion=criterion)
+    summary = _base("friction", recordings)
+    summary.update(result.to_dict())
+    summary["force_source"] = sorted(sources)
+    summary["normal_force_N"] = float(np.median(n[moving]))
+    summary["samples"] = int(moving.sum())
+    fig = plots.friction_fits(
+        v[moving], f[moving], float(np.median(n[moving])), result.fits, result.best.model,
+        out / "friction_fits.png",
+        title=f"Friction force against velocity ({_param(recordings[0], 'pipe.surface', 'dry')})",
+    )  # fmt: skip
+    summary["figures"] = [fig.name]
+    return summary
+
+
+# --- rectilinear ------------------------------------------------------------------------------
+
+
+def analyse_rectilinear(recordings: Sequence[Recording], out: Path) -> dict:
+    summary = _base("rectilinear", recordings)
+    runs, curves, ideal = [], {}, {}
+    for rec in recordings:
+        surface = str(rec.parameters.get("pipe.surface") or rec.name)
+        results = locomotion.analyse(rec)
+        s = locomotion.summarise(results)
+        runs.append(
+            {
+                "surface": surface,
+                "bag": rec.name,
+                "cycles": s["cycles"],
+                "distance_m": s["total_advance_m"],
+                "ideal_m": s["total_predicted_m"],
+                "ratio": s["ratio"],
+            }
+        )
+        t, travel, _ = locomotion.head_travel(rec)
+        curves[surface] = (t, travel)
+        ideal[surface] = s["total_predicted_m"]
+    summary["surfaces"] = runs
+    summary["figures"] = [
+        plots.travel_per_surface(curves, ideal, out / "head_travel_per_surface.png").name
+    ]
+    return summary
+
+
+# --- stability ---------------------------------------------------------------------------------
+
+
+def condition_of(rec: Recording) -> dict:
+    """pipe, slope, voltage and curve of a run: stored parameters, else the messages."""
+    p = rec.parameters
+    curve = p.get("gait.anchor_curve")
+    if not curve and rec.gait is not None:
+        curve = next((c for c in rec.gait.anchor_curve if c), None)
+    voltage = p.get("supply_voltage")
+    if voltage is None and rec.modules is not None:
+        voltage = float(np.nanmedian(rec.modules.supply_voltage))
+    return {
+        "pipe": p.get("pipe.shape"),
+        "slope_deg": p.get("pipe.slope_deg"),
+        "voltage": voltage,
+        "curve": curve,
+    }
+
+
+def analyse_stability(
+    recordings: Sequence[Recording], out: Path, threshold_m: float | None = None
+) -> dict:
+    summary = _base("stability", recordings)
+    conditions, traces = [], {}
+    for rec in recordings:
+        cond = condition_of(rec)
+        limit = threshold_m or stability.default_threshold(
+            float(_param(rec, "gait.linear_protrusion"))
+        )
+        res = stability.analyse(rec, limit)
+        cond.update(res.to_dict())
+        cond["bag"] = rec.name
+        conditions.append(cond)
+        if res.tracked is not None:
+            key = (cond["pipe"], cond["slope_deg"])
+            label = (
+                f"{cond['curve']} {cond['voltage']:g} V"
+                if cond["voltage"] is not None
+                else str(cond["curve"])
+            )
+            traces.setdefault(key, {})[label] = (res.tracked.t, res.tracked.displacement)
+    summary["conditions"] = conditions
+    summary["threshold_rule"] = (
+        f"stable when every anchored module moves less than {stability.THRESHOLD_FRACTION:.0%}"
+        " of gait.linear_protrusion along the pipe axis while anchored"
+    )
+    figures = [plots.stability_matrix(conditions, out / "stability_matrix.png")]
+    thresholds = {c["threshold_m"] for c in conditions}
+    limit = min(thresholds)
+    for (pipe, slope), group in sorted(
+        traces.items(), key=lambda kv: (str(kv[0][0]), kv[0][1] or 0)
+    ):
+        name = (
+            f"displacement_{pipe}_{slope:g}deg.png"
+            if slope is not None
+            else f"displacement_{pipe}.png"
+        )
+        figures.append(
+            plots.displacement_traces(
+                group, limit, out / name, f"Anchored module, {pipe} pipe, {slope} deg"
+            )
+        )
+    summary["figures"] = [p.name for p in figures]
+    return summary
+
+
+def analyse(kind: str, recordings: Sequence[Recording], out: Path, **kw) -> dict:
+    if kind not in KINDS:
+        raise ValueError(f"unknown analysis {kind!r} (one of {', '.join(KINDS)})")
+    if not recordings:
+        raise RecordingError("no recording to analyse")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    return {
+        "locomotion": analyse_locomotion,
+        "friction": analyse_friction,
+        "rectilinear": analyse_rectilinear,
+        "stability": analyse_stability,
+    }[kind](recordings, out, **kw)

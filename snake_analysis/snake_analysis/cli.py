@@ -1,0 +1,298 @@
+"""snake-experiment and snake-analyze (flags fixed by DESIGN.md; docs/experiments.md).
+
+Exit codes: 0 success, 1 the run or the analysis failed (one-line reason on
+stderr), 2 bad command line, 130 interrupted (Ctrl-C; bags recorded so far are
+kept and closed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import queue
+import sys
+import threading
+from collections.abc import Sequence
+from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
+from pathlib import Path
+
+from snake_common.params import ParameterError, joint_names, parse_assignment, resolve
+
+from snake_analysis import analyses, experiments
+from snake_analysis.processes import ProcessError, claim_domain_id
+from snake_analysis.recording import RecordingError
+from snake_analysis.results import write_summary
+from snake_analysis.runner import Progress, RunSpec, experiment_params, run_graph
+
+EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+KINDS = analyses.KINDS
+
+
+class UsageError(ValueError):
+    pass
+
+
+def _floats(text: str) -> list[float]:
+    try:
+        return [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected numbers separated by commas: {text!r}"
+        ) from None
+
+
+def _words(text: str) -> list[str]:
+    return [x.strip() for x in text.split(",") if x.strip()]
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2
+        self.exit(EXIT_USAGE, f"{self.prog}: {message}\n")
+
+
+def experiment_parser() -> argparse.ArgumentParser:
+    p = _Parser(
+        prog="snake-experiment",
+        description="Run one of the paper's experiments through the node graph, record, analyse.",
+    )
+    p.add_argument("kind", choices=KINDS)
+    p.add_argument("--param", action="append", default=[], metavar="NAME:=VALUE",
+                   help="a DESIGN.md parameter, passed to every node")  # fmt: skip
+    p.add_argument("--cycles", type=int, default=None, help="locomotion (3) and rectilinear (3)")
+    p.add_argument("--out", required=True, type=Path, help="output directory")
+    p.add_argument("--jobs", type=int, default=2, help="conditions run in parallel (default 2)")
+    p.add_argument("--timeout", type=float, default=600.0, help="wall seconds per run")
+    g = p.add_argument_group("stability sweep (defaults: the paper's conditions)")
+    g.add_argument("--curves", type=_words, default=list(experiments.STABILITY_CURVES))
+    g.add_argument("--slopes", type=_floats, default=list(experiments.STABILITY_SLOPES))
+    g.add_argument("--pipes", type=_words, default=list(experiments.STABILITY_PIPES))
+    g.add_argument("--voltages", type=_floats, default=list(experiments.STABILITY_VOLTAGES))
+    g.add_argument("--threshold", type=float, default=None,
+                   help="stability threshold, m (default 5 %% of gait.linear_protrusion)")  # fmt: skip
+    f = p.add_argument_group("friction")
+    f.add_argument("--speeds", type=_floats, default=list(experiments.FRICTION_SPEEDS_MM_S),
+                   help="head linear joint speeds, mm/s, each run out and back")  # fmt: skip
+    f.add_argument("--criterion", choices=("bic", "aic", "aicc"), default="bic")
+    f.add_argument("--surfaces", type=_words, default=list(experiments.SURFACES),
+                   help="rectilinear: surfaces to run")  # fmt: skip
+    return p
+
+
+def analyze_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="snake-analyze", description="Analyse recorded bags (simulation or robot).")
+    p.add_argument("kind", choices=KINDS)
+    p.add_argument("bags", nargs="+", type=Path, metavar="BAG")
+    p.add_argument("--out", type=Path, default=None, help="default: the first bag's parent")
+    p.add_argument("--threshold", type=float, default=None, help="stability threshold, m")
+    p.add_argument("--criterion", choices=("bic", "aic", "aicc"), default="bic")
+    return p
+
+
+def user_params(assignments: Sequence[str]) -> dict:
+    """--param NAME:=VALUE list -> validated {name: value} (only what the user set)."""
+    raw = dict(parse_assignment(a) for a in assignments)
+    values = resolve(raw)
+    return {name: values[name] for name in raw}
+
+
+# --- runs -------------------------------------------------------------------------------------
+
+
+def _locomote_drive(pattern: str, cycles: int, label: str, progress: Progress, timeout: float):
+    def drive(client, abort, check):
+        def feedback(fb):
+            progress.status(label, f"cycle {fb.cycle}/{cycles} phase {fb.phase}"
+                            f"  predicted {fb.distance:.3f} m")  # fmt: skip
+
+        result = client.locomote(pattern, cycles, timeout, abort, feedback, check)
+        progress.status(label, f"{result.cycles_completed} cycles done")
+
+    return drive
+
+
+def _friction_drive(profile, names, label, progress, timeout):
+    def drive(client, abort, check):
+        progress.status(label, f"head linear joint: {len(profile.segments)} segments, "
+                        f"{profile.duration:.0f} s sim time")  # fmt: skip
+        client.run_profile(profile.position, profile.duration, names, "lin_1", abort, check,
+                           timeout)  # fmt: skip
+
+    return drive
+
+
+def build_runs(args, params: dict, progress: Progress) -> list[RunSpec]:
+    kind = args.kind
+    timeout = args.timeout
+    if kind == "locomotion":
+        cycles = args.cycles or 3
+        p = experiment_params(params, {})
+        pattern = p.get("gait.pattern", "concertina")
+        return [RunSpec("bag", p, _locomote_drive(pattern, cycles, "locomotion", progress,
+                                                  timeout))]  # fmt: skip
+    if kind == "rectilinear":
+        cycles = args.cycles or 3
+        runs = []
+        for surface in args.surfaces:
+            p = experiment_params(params, {"gait.pattern": "rectilinear", "pipe.surface": surface,
+                                           "gait.linear_protrusion":
+                                           experiments.RECTILINEAR_PROTRUSION})  # fmt: skip
+            label = f"bag_{surface}"
+            runs.append(RunSpec(label, p, _locomote_drive("rectilinear", cycles, label, progress,
+                                                          timeout),
+                                condition={"surface": surface}))  # fmt: skip
+        return runs
+    if kind == "friction":
+        p = experiment_params(params, {"robot.module_count": experiments.FRICTION_MODULES})
+        values = resolve(p)
+        profile = experiments.FrictionProfile.build(
+            [s * 1e-3 for s in args.speeds], values["robot.linear_stroke"]
+        )
+        names = joint_names(values["robot.module_count"])
+        # The runner commands the joints itself: gait_planner runs (its gait_state is
+        # recorded) but its command stream goes to a topic nobody follows.
+        drive = _friction_drive(profile, names, "friction", progress, timeout)
+        return [RunSpec("bag", p, drive, gait_remaps=("joint_commands:=gait_joint_commands",))]
+    if kind == "stability":
+        conds = experiments.stability_conditions(args.curves, args.slopes, args.pipes,
+                                                 args.voltages)  # fmt: skip
+        if not conds:
+            raise UsageError("the stability sweep is empty")
+        runs = []
+        for c in conds:
+            p = experiment_params(params, c.params())
+            runs.append(RunSpec(c.name, p, _locomote_drive("concertina", 1, c.name, progress,
+                                                           timeout),
+                                condition=c.to_dict()))  # fmt: skip
+        return runs
+    raise UsageError(f"unknown experiment {kind}")
+
+
+def run_all(runs: list[RunSpec], out: Path, jobs: int, progress: Progress) -> list[Path]:
+    """Run every spec; up to `jobs` at once, each on its own ROS domain."""
+    from snake_analysis.experiment_node import ExperimentClient
+
+    jobs = max(1, min(jobs, len(runs)))
+    domains: queue.Queue[int] = queue.Queue()
+    own = os.environ.get("ROS_DOMAIN_ID")
+    first = int(own) if own and own.strip().isdigit() else claim_domain_id()
+    domains.put(first)
+    for _ in range(jobs - 1):
+        domains.put(claim_domain_id())
+    abort = threading.Event()
+    bags: dict[int, Path] = {}
+    total = len(runs)
+    finished = [0]
+    lock = threading.Lock()
+
+    def one(i: int, spec: RunSpec) -> Path:
+        if abort.is_set():
+            return None
+        domain = domains.get()
+        try:
+            bag = run_graph(spec, out, domain, abort, progress, ExperimentClient)
+        finally:
+            domains.put(domain)
+        with lock:
+            finished[0] += 1
+            if total > 1:
+                progress.done(spec.name, f"recorded ({finished[0]}/{total})")
+        bags[i] = bag
+        return bag
+
+    pool = ThreadPoolExecutor(max_workers=jobs, thread_name_prefix="run")
+    futures = [pool.submit(one, i, spec) for i, spec in enumerate(runs)]
+    try:
+        done, _ = wait(futures, return_when=FIRST_EXCEPTION)
+        for f in done:
+            f.result()  # re-raise the first failure
+    except BaseException:
+        abort.set()  # the other workers stop their graphs in their finally blocks
+        raise
+    finally:
+        for f in futures:
+            f.cancel()
+        pool.shutdown(wait=True)
+    return [bags[i] for i in range(len(runs))]
+
+
+def _load(bags: Sequence[Path]):
+    from snake_analysis.conversions import read_recording
+
+    return [read_recording(b) for b in bags]
+
+
+def _analyse(kind: str, bags, out: Path, args) -> dict:
+    kw = {}
+    if kind == "stability":
+        kw["threshold_m"] = args.threshold
+    if kind == "friction":
+        kw["criterion"] = args.criterion
+    summary = analyses.analyse(kind, _load(bags), out, **kw)
+    write_summary(out, summary)
+    return summary
+
+
+def _fail(prog: str, message: str, code: int = EXIT_FAIL) -> int:
+    print(f"{prog}: {' '.join(str(message).split())}", file=sys.stderr)
+    return code
+
+
+def experiment_main(argv: Sequence[str] | None = None) -> int:
+    args = experiment_parser().parse_args(argv)
+    prog = "snake-experiment"
+    try:
+        params = user_params(args.param)
+        if args.cycles is not None and args.cycles < 1:
+            raise UsageError("--cycles must be at least 1")
+        if args.jobs < 1:
+            raise UsageError("--jobs must be at least 1")
+        if args.threshold is not None and not args.threshold > 0:
+            raise UsageError("--threshold must be positive")
+        progress = Progress()
+        runs = build_runs(args, params, progress)
+    except (ParameterError, UsageError, ValueError) as exc:
+        return _fail(prog, exc, EXIT_USAGE)
+    out = args.out
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        bags = run_all(runs, out, args.jobs, progress)
+        progress.done(args.kind, f"recorded {len(bags)} bag(s); analysing")
+        summary = _analyse(args.kind, bags, out, args)
+    except KeyboardInterrupt:
+        return _fail(prog, f"interrupted; nodes stopped, bags so far kept in {out}",
+                     EXIT_INTERRUPTED)  # fmt: skip
+    except (ProcessError, RecordingError, OSError, ValueError) as exc:
+        return _fail(prog, exc)
+    print(f"{prog}: {args.kind}: summary {out / 'summary.json'}", file=sys.stderr)
+    for name in summary.get("figures", []):
+        print(f"{prog}: figure {out / name}", file=sys.stderr)
+    return EXIT_OK
+
+
+def analyze_main(argv: Sequence[str] | None = None) -> int:
+    args = analyze_parser().parse_args(argv)
+    prog = "snake-analyze"
+    out = args.out or args.bags[0].resolve().parent
+    try:
+        if args.threshold is not None and not args.threshold > 0:
+            raise UsageError("--threshold must be positive")
+        for b in args.bags:
+            if not b.exists():
+                raise RecordingError(f"no bag at {b}")
+        _analyse(args.kind, args.bags, out, args)
+    except UsageError as exc:
+        return _fail(prog, exc, EXIT_USAGE)
+    except KeyboardInterrupt:
+        return _fail(prog, "interrupted", EXIT_INTERRUPTED)
+    except (RecordingError, OSError, ValueError) as exc:
+        return _fail(prog, exc)
+    print(f"{prog}: {args.kind}: summary {out / 'summary.json'}", file=sys.stderr)
+    return EXIT_OK
+
+
+def experiment_entry() -> None:
+    sys.exit(experiment_main())
+
+
+def analyze_entry() -> None:
+    sys.exit(analyze_main())

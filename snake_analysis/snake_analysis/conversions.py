@@ -1,0 +1,208 @@
+"""Every ROS message <-> analysis-core conversion of snake_analysis, in one place.
+
+A bag (read with snake_record.bag.read_messages, raw CDR) becomes a
+recording.Recording of numpy arrays. Times are the header stamps (sim time in
+simulation), so an analysis is independent of how fast the sim ran.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+from rclpy.serialization import deserialize_message
+
+from snake_analysis.recording import (
+    BodySeries,
+    GaitSeries,
+    JointSeries,
+    ModuleSeries,
+    RangeSeries,
+    Recording,
+    RecordingError,
+)
+
+# Topic names relative to the robot namespace (DESIGN.md).
+TOPICS = ("joint_commands", "joint_states", "module_states", "head_range", "gait_state",
+          "body_state")  # fmt: skip
+PARAMETERS_KEY = "snake_experiment.parameters"  # metadata.yaml custom_data key
+CONDITION_KEY = "snake_experiment.condition"
+
+
+def message_class(type_name: str):
+    """'sensor_msgs/msg/JointState' -> the rclpy message class."""
+    parts = type_name.split("/")
+    if len(parts) != 3:
+        raise RecordingError(f"unexpected message type name {type_name!r}")
+    pkg, kind, name = parts
+    try:
+        return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+    except (ImportError, AttributeError):
+        raise RecordingError(f"message type {type_name} is not available here") from None
+
+
+def stamp(msg) -> float:
+    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+
+def _short(topic: str) -> str:
+    return topic.rsplit("/", 1)[-1]
+
+
+def _joints(msgs) -> JointSeries:
+    names: list[str] = []
+    for m in msgs:
+        for n in m.name:
+            if n not in names:
+                names.append(n)
+    col = {n: i for i, n in enumerate(names)}
+    t = np.array([stamp(m) for m in msgs])
+    pos = np.full((len(msgs), len(names)), np.nan)
+    vel = np.full((len(msgs), len(names)), np.nan)
+    for r, m in enumerate(msgs):
+        for j, n in enumerate(m.name):
+            if j < len(m.position):
+                pos[r, col[n]] = m.position[j]
+            if j < len(m.velocity):
+                vel[r, col[n]] = m.velocity[j]
+    return JointSeries(t, names, pos, vel)
+
+
+def _pad(rows, width, fill=0.0, dtype=float) -> np.ndarray:
+    out = np.full((len(rows), width), fill, dtype=dtype)
+    for r, row in enumerate(rows):
+        row = list(row)[:width]
+        out[r, : len(row)] = row
+    return out
+
+
+def _gait(msgs) -> GaitSeries:
+    width = max((len(m.anchored) for m in msgs), default=0)
+    return GaitSeries(
+        t=np.array([stamp(m) for m in msgs]),
+        cycle=np.array([m.cycle for m in msgs], dtype=np.int64),
+        phase=np.array([m.phase for m in msgs], dtype=np.int64),
+        phase_count=np.array([m.phase_count for m in msgs], dtype=np.int64),
+        phase_progress=np.array([m.phase_progress for m in msgs]),
+        anchored=_pad([m.anchored for m in msgs], width, False, bool),
+        predicted=np.array([m.predicted_cycle_distance for m in msgs]),
+        pattern=[m.pattern for m in msgs],
+        anchor_curve=[m.anchor_curve for m in msgs],
+    )
+
+
+def _body(msgs) -> BodySeries:
+    n = max(len(m.module_positions) for m in msgs)
+    pos = np.zeros((len(msgs), n, 3))
+    for r, m in enumerate(msgs):
+        for k, p in enumerate(m.module_positions):
+            pos[r, k] = (p.x, p.y, p.z)
+    return BodySeries(
+        t=np.array([stamp(m) for m in msgs]),
+        positions=pos,
+        head_x=np.array([m.head_x for m in msgs]),
+        normal_force=_pad([m.normal_force for m in msgs], n),
+        friction_force=_pad([m.friction_force for m in msgs], n),
+        velocity=_pad([m.velocity for m in msgs], n),
+        headings=_pad([m.module_headings for m in msgs], n),
+    )
+
+
+def _modules(msgs) -> ModuleSeries:
+    n = max(len(m.modules) for m in msgs)
+
+    def field(name):
+        return _pad([[getattr(s, name) for s in m.modules] for m in msgs], n, np.nan)
+
+    return ModuleSeries(
+        t=np.array([stamp(m) for m in msgs]),
+        current=field("current"),
+        supply_voltage=field("supply_voltage"),
+        linear_position=field("linear_position"),
+        revolute_position=field("revolute_position"),
+    )
+
+
+def _range(msgs) -> RangeSeries:
+    return RangeSeries(
+        t=np.array([stamp(m) for m in msgs]),
+        range=np.array([m.range for m in msgs]),
+        min_range=float(msgs[0].min_range),
+        max_range=float(msgs[0].max_range),
+    )
+
+
+BUILDERS = {
+    "joint_commands": _joints,
+    "joint_states": _joints,
+    "module_states": _modules,
+    "head_range": _range,
+    "gait_state": _gait,
+    "body_state": _body,
+}
+FIELDS = {"gait_state": "gait", "body_state": "body", "module_states": "modules"}
+
+
+def _sorted(msgs):
+    # Recording order is receive order; the analyses want stamp order.
+    return sorted(msgs, key=stamp)
+
+
+def read_recording(bag_dir: str | os.PathLike) -> Recording:
+    """Deserialise the analysed topics of a bag into a Recording."""
+    from snake_record.bag import read_messages  # the recorder package's reader
+    from snake_record.errors import BagError
+
+    bag_dir = Path(bag_dir)
+    by_topic: dict[str, list] = {}
+    classes: dict[str, type] = {}
+    try:
+        for m in read_messages(bag_dir):
+            key = _short(m.topic)
+            if key not in BUILDERS:
+                continue
+            cls = classes.get(m.type) or classes.setdefault(m.type, message_class(m.type))
+            by_topic.setdefault(key, []).append(deserialize_message(m.data, cls))
+    except BagError as exc:
+        raise RecordingError(str(exc)) from None
+    rec = Recording(name=bag_dir.name)
+    for key, msgs in by_topic.items():
+        if msgs:
+            setattr(rec, FIELDS.get(key, key), BUILDERS[key](_sorted(msgs)))
+    rec.parameters = bag_parameters(bag_dir)
+    return rec
+
+
+def bag_custom_data(bag_dir: Path) -> dict:
+    from snake_record.errors import BagError
+    from snake_record.metadata import read_metadata
+
+    try:
+        return dict(read_metadata(bag_dir).custom_data)
+    except (BagError, OSError):
+        return {}
+
+
+def bag_parameters(bag_dir: Path) -> dict:
+    """The parameters an experiment stored with the bag (empty for a foreign bag)."""
+    text = bag_custom_data(bag_dir).get(PARAMETERS_KEY)
+    if not text:
+        return {}
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError:
+        return {}
+
+
+def store_parameters(bag_dir: Path, parameters: dict, condition: dict | None = None) -> None:
+    """Keep the run's parameters in metadata.yaml's custom_data (rosbag2's place for it)."""
+    from snake_record.metadata import read_metadata, write_metadata
+
+    meta = read_metadata(bag_dir)
+    meta.custom_data[PARAMETERS_KEY] = json.dumps(parameters, sort_keys=True)
+    if condition is not None:
+        meta.custom_data[CONDITION_KEY] = json.dumps(condition, sort_keys=True)
+    write_metadata(bag_dir, meta)

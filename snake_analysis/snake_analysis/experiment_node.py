@@ -1,0 +1,192 @@
+"""The runner's rclpy side: drives /snake/locomote, watches gait_state, checks the recorder.
+
+One ExperimentClient per condition, on its own rclpy context (so two conditions
+can run in one process on two ROS domains), spun in a background thread. The
+runner process keeps Python's own SIGINT handling (KeyboardInterrupt), so a
+Ctrl-C reaches the runner's try/finally, not rclpy's shutdown.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import threading
+import time
+from collections.abc import Callable, Iterable
+
+import rclpy
+from action_msgs.msg import GoalStatus
+from rclpy.action import ActionClient
+from rclpy.context import Context
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from snake_analysis.processes import ProcessError
+from snake_msgs.action import Locomote
+from snake_msgs.msg import GaitState
+
+
+class Aborted(Exception):
+    """The run was asked to stop (Ctrl-C or another condition failed)."""
+
+
+class ExperimentClient:
+    def __init__(self, domain_id: int, namespace: str = "/snake", name: str = "snake_experiment"):
+        self.context = Context()
+        rclpy.init(
+            context=self.context,
+            domain_id=domain_id,
+            signal_handler_options=SignalHandlerOptions.NO,
+        )
+        self.namespace = namespace.rstrip("/")
+        self.node = Node(name, namespace=namespace, context=self.context)
+        self.gait: GaitState | None = None
+        self._gait_lock = threading.Lock()
+        self.node.create_subscription(GaitState, "gait_state", self._on_gait, 10)
+        self.action = ActionClient(self.node, Locomote, "locomote")
+        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.commands = self.node.create_publisher(JointState, "joint_commands", qos)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        with contextlib.suppress(ExternalShutdownException, rclpy.executors.ShutdownException):
+            self.executor.spin()
+
+    def _on_gait(self, msg: GaitState) -> None:
+        with self._gait_lock:
+            self.gait = msg
+
+    def latest_gait(self) -> GaitState | None:
+        with self._gait_lock:
+            return self.gait
+
+    def topic(self, name: str) -> str:
+        return name if name.startswith("/") else f"{self.namespace}/{name}"
+
+    def recorder_subscribed(self, topics: Iterable[str], recorder: str = "recorder") -> list[str]:
+        """The topics that the recorder node does not subscribe to yet."""
+        missing = []
+        for t in topics:
+            infos = self.node.get_subscriptions_info_by_topic(self.topic(t))
+            if not any(i.node_name == recorder for i in infos):
+                missing.append(t)
+        return missing
+
+    def publishers_of(self, topic: str) -> int:
+        return len(self.node.get_publishers_info_by_topic(self.topic(topic)))
+
+    def locomote(
+        self,
+        pattern: str,
+        cycles: int,
+        timeout: float,
+        abort: threading.Event,
+        on_feedback: Callable[[object], None] | None = None,
+        check: Callable[[], None] | None = None,
+    ):
+        """Run cycles through the action; returns its result. Cancels on abort."""
+        if not self.action.wait_for_server(timeout_sec=30.0):
+            raise ProcessError("the /snake/locomote action server did not appear within 30 s")
+        goal = Locomote.Goal(pattern=pattern, cycles=cycles)
+
+        def feedback(msg):
+            if on_feedback is not None:
+                on_feedback(msg.feedback)
+
+        send = self.action.send_goal_async(goal, feedback_callback=feedback)
+        handle = self._wait(send, 30.0, "the goal to be accepted", abort, check)
+        if not handle.accepted:
+            raise ProcessError("gait_planner rejected the locomote goal")
+        result_future = handle.get_result_async()
+        try:
+            result = self._wait(result_future, timeout, f"{cycles} gait cycles", abort, check)
+        except BaseException:
+            cancel = handle.cancel_goal_async()
+            deadline = time.monotonic() + 5.0
+            while not cancel.done() and time.monotonic() < deadline:
+                time.sleep(0.02)
+            raise
+        if result.status != GoalStatus.STATUS_SUCCEEDED or not result.result.success:
+            raise ProcessError(
+                f"locomote did not succeed: {result.result.message or result.status}"
+            )
+        return result.result
+
+    def _wait(self, future, timeout, what, abort: threading.Event, check=None):
+        deadline = time.monotonic() + timeout
+        while not future.done():
+            if abort.is_set():
+                raise Aborted(what)
+            if check is not None:
+                check()
+            if time.monotonic() > deadline:
+                raise ProcessError(f"timed out after {timeout:.0f} s waiting for {what}")
+            time.sleep(0.02)
+        return future.result()
+
+    def run_profile(
+        self,
+        position: Callable[[float], float],
+        duration: float,
+        joint_names: list[str],
+        joint: str,
+        abort: threading.Event,
+        check: Callable[[], None] | None = None,
+        timeout: float = 600.0,
+    ) -> None:
+        """Command one joint along position(t) (t: sim seconds from the first /clock).
+
+        Every other joint is held at 0. The command is published once per /clock
+        tick, stamped with that tick, which is what the fast-mode sim waits for
+        before it steps (lockstep).
+        """
+        index = joint_names.index(joint)
+        state = {"t0": None}
+        done = threading.Event()
+
+        def on_clock(msg: Clock) -> None:
+            t = msg.clock.sec + 1e-9 * msg.clock.nanosec
+            if state["t0"] is None:
+                state["t0"] = t
+            s = t - state["t0"]
+            dt = 1e-3
+            pos = [0.0] * len(joint_names)
+            vel = [0.0] * len(joint_names)
+            pos[index] = position(s)
+            vel[index] = (position(s + dt) - position(max(s - dt, 0.0))) / (
+                s + dt - max(s - dt, 0.0)
+            )
+            cmd = JointState(name=list(joint_names), position=pos, velocity=vel)
+            cmd.header.stamp = msg.clock
+            self.commands.publish(cmd)
+            if s > duration:
+                done.set()
+
+        sub = self.node.create_subscription(Clock, "/clock", on_clock, qos_profile_sensor_data)
+        try:
+            deadline = time.monotonic() + timeout
+            while not done.is_set():
+                if abort.is_set():
+                    raise Aborted("the friction profile")
+                if check is not None:
+                    check()
+                if time.monotonic() > deadline:
+                    raise ProcessError(f"timed out after {timeout:.0f} s driving {joint}")
+                time.sleep(0.02)
+        finally:
+            self.node.destroy_subscription(sub)
+
+    def close(self) -> None:
+        try:
+            self.executor.shutdown(timeout_sec=1.0)
+            self.node.destroy_node()
+        finally:
+            if self.context.ok():
+                rclpy.shutdown(context=self.context)
+            self._thread.join(timeout=2.0)

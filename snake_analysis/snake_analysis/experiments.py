@@ -1,0 +1,126 @@
+"""The paper's four experiments as runs of the graph (what to set, what to drive).
+
+Pure plan: parameters and drive profiles as data and small functions; the
+rclpy side (experiment_node) and the processes (runner) execute them.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+SURFACES = ("dry", "oil", "lubricant")
+STABILITY_CURVES = ("triangular", "cycloid", "gaussian")
+STABILITY_SLOPES = (0.0, 10.0, 20.0, 30.0, 40.0)
+STABILITY_PIPES = ("rectangular", "circular")
+STABILITY_VOLTAGES = (4.0, 8.0)
+FRICTION_SPEEDS_MM_S = (0.5, 1.0, 2.0, 3.0, 4.5, 6.0, 8.0, 10.0, 12.0)
+FRICTION_MODULES = 4
+RECTILINEAR_PROTRUSION = 0.04  # m, the paper's 40 mm
+
+
+@dataclass(frozen=True)
+class Segment:
+    """The head's linear joint from start to end at constant speed (m, m/s)."""
+
+    start: float
+    end: float
+    speed: float
+
+    @property
+    def duration(self) -> float:
+        return abs(self.end - self.start) / self.speed
+
+
+@dataclass(frozen=True)
+class FrictionProfile:
+    """Out and back at every speed, with a short rest between segments."""
+
+    segments: tuple[Segment, ...]
+    rest_s: float = 0.5
+
+    @classmethod
+    def build(cls, speeds_m_s: Sequence[float], stroke: float, rest_s: float = 0.5):
+        if not speeds_m_s:
+            raise ValueError("no friction speeds")
+        if any(not (s > 0 and math.isfinite(s)) for s in speeds_m_s):
+            raise ValueError("friction speeds must be positive and finite")
+        low, high = 0.1 * stroke, 0.9 * stroke
+        segs = []
+        for v in speeds_m_s:
+            # Slow speeds use a shorter travel so that each takes at most ~8 s of sim time.
+            travel = min(high - low, max(8.0 * v, 0.25 * (high - low)))
+            segs.append(Segment(low, low + travel, v))
+            segs.append(Segment(low + travel, low, v))
+        return cls(tuple(segs), rest_s)
+
+    @property
+    def duration(self) -> float:
+        return self.rest_s + sum(s.duration + self.rest_s for s in self.segments)
+
+    def position(self, t: float) -> float:
+        """Setpoint of the head's linear joint t seconds after the start."""
+        if not self.segments:
+            return 0.0
+        t -= self.rest_s
+        pos = self.segments[0].start
+        for seg in self.segments:
+            if t <= 0:
+                return pos
+            if t < seg.duration:
+                direction = 1.0 if seg.end > seg.start else -1.0
+                return seg.start + direction * seg.speed * t
+            t -= seg.duration
+            pos = seg.end
+            if t < self.rest_s:
+                return pos
+            t -= self.rest_s
+        return pos
+
+    def positions(self, t: np.ndarray) -> np.ndarray:
+        return np.array([self.position(float(x)) for x in np.asarray(t).ravel()])
+
+
+@dataclass(frozen=True)
+class Condition:
+    pipe: str
+    slope_deg: float
+    voltage: float
+    curve: str
+
+    @property
+    def name(self) -> str:
+        return f"{self.pipe}_{self.slope_deg:g}deg_{self.voltage:g}V_{self.curve}"
+
+    def params(self) -> dict:
+        return {
+            "pipe.shape": self.pipe,
+            "pipe.slope_deg": float(self.slope_deg),
+            "supply_voltage": float(self.voltage),
+            "gait.anchor_curve": self.curve,
+        }
+
+    def to_dict(self) -> dict:
+        return {
+            "pipe": self.pipe,
+            "slope_deg": float(self.slope_deg),
+            "voltage": float(self.voltage),
+            "curve": self.curve,
+        }
+
+
+def stability_conditions(
+    curves: Sequence[str] = STABILITY_CURVES,
+    slopes: Sequence[float] = STABILITY_SLOPES,
+    pipes: Sequence[str] = STABILITY_PIPES,
+    voltages: Sequence[float] = STABILITY_VOLTAGES,
+) -> list[Condition]:
+    """The sweep in the order of the figure: pipe, slope, voltage, curve."""
+    return [
+        Condition(p, float(s), float(v), c)
+        for p, s, v, c in itertools.product(pipes, slopes, voltages, curves)
+    ]

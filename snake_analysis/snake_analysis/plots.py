@@ -1,0 +1,333 @@
+"""Figures of the experiments (matplotlib, Agg, no pyplot state: safe in any process).
+
+Each function takes analysis results and series, writes one PNG and returns its path.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.patches import Polygon
+
+from snake_analysis import friction as fr
+from snake_analysis.recording import GaitSeries, JointSeries, Recording
+
+STYLE = {
+    "font.size": 9,
+    "axes.titlesize": 10,
+    "axes.labelsize": 9,
+    "legend.fontsize": 8,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+    "savefig.dpi": 150,
+}
+PHASE_COLOURS = ("#4c72b0", "#dd8452", "#55a868", "#c44e52", "#8172b3", "#937860", "#da8bc3")
+MODEL_COLOURS = {
+    "coulomb": "#4c72b0",
+    "viscous": "#dd8452",
+    "stiction": "#55a868",
+    "stribeck": "#c44e52",
+}
+
+
+def _figure(width=6.4, height=4.0, rows=1, cols=1, **kw):
+    with matplotlib.rc_context(STYLE):
+        fig = Figure(figsize=(width, height), layout="constrained")
+        FigureCanvasAgg(fig)
+        axes = fig.subplots(rows, cols, squeeze=False, **kw)
+    return fig, axes
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with matplotlib.rc_context(STYLE):
+        fig.savefig(path)
+    return path
+
+
+def _phase_spans(gait: GaitSeries):
+    """(t0, t1, cycle, phase) for every run of one phase."""
+    spans = []
+    if gait.t.size == 0:
+        return spans
+    key = gait.cycle.astype(np.int64) * 256 + gait.phase.astype(np.int64)
+    edges = np.flatnonzero(np.diff(key)) + 1
+    starts = np.concatenate([[0], edges])
+    stops = np.concatenate([edges, [key.size]])
+    for a, b in zip(starts, stops, strict=True):
+        if gait.phase[a] == 0:
+            continue
+        t1 = gait.t[b] if b < key.size else gait.t[b - 1]
+        spans.append((float(gait.t[a]), float(t1), int(gait.cycle[a]), int(gait.phase[a])))
+    return spans
+
+
+def _mark_phases(ax, gait: GaitSeries | None, label=True):
+    if gait is None:
+        return
+    seen = set()
+    for t0, t1, cycle, phase in _phase_spans(gait):
+        colour = PHASE_COLOURS[(phase - 1) % len(PHASE_COLOURS)]
+        name = f"phase {phase}" if label and phase not in seen else None
+        seen.add(phase)
+        ax.axvspan(t0, t1, color=colour, alpha=0.12, lw=0, label=name)
+        if phase == 1:
+            ax.axvline(t0, color="0.3", lw=0.6, ls=":")
+            ax.text(
+                t0,
+                1.0,
+                f" cycle {cycle}",
+                transform=ax.get_xaxis_transform(),
+                va="top",
+                ha="left",
+                fontsize=7,
+                color="0.3",
+            )
+
+
+def joint_time_courses(rec: Recording, path: Path) -> Path:
+    """Revolute and linear joints against time, phases shaded."""
+    joints: JointSeries | None = rec.joint_states or rec.joint_commands
+    fig, axes = _figure(7.0, 5.0, rows=2, sharex=True)
+    ax_rev, ax_lin = axes[0, 0], axes[1, 0]
+    if joints is not None:
+        t = joints.t
+        for i, name in enumerate(joints.names):
+            y = joints.position[:, i]
+            if name.startswith("rev_"):
+                ax_rev.plot(t, np.degrees(y), lw=1.0, label=name)
+            elif name.startswith("lin_"):
+                ax_lin.plot(t, 1e3 * y, lw=1.0, label=name)
+    for ax in (ax_rev, ax_lin):
+        _mark_phases(ax, rec.gait, label=ax is ax_lin)
+    src = "joint_states" if rec.joint_states is not None else "joint_commands"
+    ax_rev.set_ylabel("revolute joint [deg]")
+    ax_lin.set_ylabel("linear joint [mm]")
+    ax_lin.set_xlabel("time [s]")
+    ax_rev.set_title(f"Joint time courses ({src}), phases shaded")
+    ax_rev.legend(ncol=4, loc="upper right", fontsize=7)
+    ax_lin.legend(ncol=5, loc="upper right", fontsize=7)
+    return _save(fig, path)
+
+
+def head_travel(
+    t: np.ndarray, travel: np.ndarray, cycles: Sequence[dict], path: Path, source: str
+) -> Path:
+    """Head travel against the per-cycle prediction (a staircase at cycle ends)."""
+    fig, axes = _figure(6.4, 3.8)
+    ax = axes[0, 0]
+    t0 = t[0] if len(t) else 0.0
+    ax.plot(t - t0, 1e3 * travel, color="#4c72b0", lw=1.2, label=f"measured ({source})")
+    if cycles:
+        base = float(np.interp(cycles[0]["t_start"], t, travel))
+        ends = [cycles[0]["t_start"]] + [c["t_end"] for c in cycles]
+        predicted = base + np.concatenate([[0.0], np.cumsum([c["predicted_m"] for c in cycles])])
+        ax.step(
+            np.asarray(ends) - t0,
+            1e3 * predicted,
+            where="post",
+            color="#c44e52",
+            ls="--",
+            lw=1.2,
+            label="predicted, eq. (1)/(2)",
+        )
+        measured = base + np.concatenate([[0.0], np.cumsum([c["head_advance_m"] for c in cycles])])
+        ax.plot(
+            np.asarray(ends) - t0,
+            1e3 * measured,
+            "o",
+            color="#4c72b0",
+            ms=4,
+            label="measured at cycle ends",
+        )
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("head travel [mm]")
+    ax.set_title("Head travel against the prediction")
+    ax.legend(loc="upper left")
+    return _save(fig, path)
+
+
+def _module_outline(x, y, heading, length, width):
+    c, s = math.cos(heading), math.sin(heading)
+    hl, hw = length / 2, width / 2
+    corners = [(hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw)]
+    return [(x + c * a - s * b, y + s * a + c * b) for a, b in corners]
+
+
+def body_snapshots(
+    rec: Recording,
+    path: Path,
+    cycle: int,
+    module_length: float,
+    module_width: float,
+    pipe_width: float,
+) -> Path:
+    """The body in the pipe at the start of each phase of one cycle (and its end)."""
+    rec.require("body", "gait")
+    body, gait = rec.body, rec.gait
+    times = [t0 for t0, _, c, _ in _phase_spans(gait) if c == cycle]
+    spans = [s for s in _phase_spans(gait) if s[2] == cycle]
+    if spans:
+        times.append(spans[-1][1])
+    labels = [f"phase {s[3]} start" for s in spans] + ["cycle end"]
+    n = max(len(times), 1)
+    fig, axes = _figure(7.0, 1.05 * n + 0.6, rows=n, sharex=True)
+    headings = body.headings
+    for k, (ax, at) in enumerate(zip(axes[:, 0], times, strict=False)):
+        i = int(np.clip(np.searchsorted(body.t, at), 0, body.t.size - 1))
+        pos = body.positions[i]
+        for m in range(pos.shape[0]):
+            h = float(headings[i, m]) if headings is not None else 0.0
+            anchored = (
+                bool(gait.anchored[min(np.searchsorted(gait.t, at), gait.t.size - 1), m])
+                if gait.anchored.shape[1] > m
+                else False
+            )
+            poly = Polygon(
+                _module_outline(pos[m, 0], pos[m, 1], h, module_length, module_width),
+                closed=True,
+                fc="#c44e52" if anchored else "#8da0cb",
+                ec="0.2",
+                lw=0.6,
+            )
+            ax.add_patch(poly)
+        ax.plot(pos[:, 0], pos[:, 1], "-", color="0.2", lw=0.6)
+        ax.plot(pos[0, 0], pos[0, 1], "k>", ms=3)
+        for wall in (-pipe_width / 2, pipe_width / 2):
+            ax.axhline(wall, color="0.35", lw=1.5)
+        ax.set_ylim(-0.75 * pipe_width, 0.75 * pipe_width)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_ylabel("y [m]")
+        ax.text(
+            1.0,
+            0.5,
+            f" {labels[k] if k < len(labels) else ''}\n t = {at:.1f} s",
+            transform=ax.transAxes,
+            va="center",
+            ha="left",
+            fontsize=7,
+        )
+        ax.grid(False)
+    axes[-1, 0].set_xlabel("x along the pipe [m]")
+    axes[0, 0].set_title(f"Body in the pipe through cycle {cycle} (red: anchored)")
+    return _save(fig, path)
+
+
+def friction_fits(
+    velocity: np.ndarray,
+    force_n: np.ndarray,
+    normal_force: float,
+    fits: Sequence[fr.Fit],
+    best: str,
+    path: Path,
+    title: str = "Friction force against velocity",
+) -> Path:
+    fig, axes = _figure(6.4, 4.2)
+    ax = axes[0, 0]
+    ax.plot(
+        1e3 * np.asarray(velocity),
+        force_n,
+        ".",
+        ms=2.5,
+        color="0.45",
+        alpha=0.6,
+        label="measured",
+        rasterized=True,
+    )
+    vmax = float(np.max(np.abs(velocity))) if len(velocity) else 0.013
+    grid = np.concatenate([np.linspace(-vmax, -1e-7, 400), np.linspace(1e-7, vmax, 400)])
+    for f in fits:
+        lw = 2.0 if f.model == best else 1.0
+        label = f"{f.model}{' (best)' if f.model == best else ''}  BIC {f.bic:.0f}"
+        y = fr.force(f.model, grid, normal_force, f.params)
+        ax.plot(1e3 * grid[grid < 0], y[grid < 0], color=MODEL_COLOURS[f.model], lw=lw, label=label)
+        ax.plot(1e3 * grid[grid > 0], y[grid > 0], color=MODEL_COLOURS[f.model], lw=lw)
+    ax.axhline(0, color="0.5", lw=0.5)
+    ax.axvline(0, color="0.5", lw=0.5)
+    ax.set_xlabel("velocity of the head module [mm/s]")
+    ax.set_ylabel("friction force [N]")
+    ax.set_title(title)
+    ax.legend(loc="upper left")
+    return _save(fig, path)
+
+
+def travel_per_surface(
+    curves: Mapping[str, tuple[np.ndarray, np.ndarray]],
+    ideal: Mapping[str, float],
+    path: Path,
+) -> Path:
+    fig, axes = _figure(6.4, 3.8)
+    ax = axes[0, 0]
+    colours = {"dry": "#4c72b0", "oil": "#dd8452", "lubricant": "#55a868"}
+    for name, (t, travel) in curves.items():
+        colour = colours.get(name)
+        ax.plot(t - t[0], 1e3 * travel, lw=1.2, color=colour, label=f"{name}")
+        if name in ideal:
+            ax.axhline(1e3 * ideal[name], color=colour or "0.3", ls="--", lw=0.8)
+    ax.plot([], [], "k--", lw=0.8, label="ideal (3 cycles)")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("head travel [mm]")
+    ax.set_title("Rectilinear locomotion: head travel per surface")
+    ax.legend(loc="upper left")
+    return _save(fig, path)
+
+
+def stability_matrix(conditions: Sequence[dict], path: Path) -> Path:
+    """Rows: pipe x slope; columns: curve x voltage; green stable, red failed."""
+    pipes = sorted({c["pipe"] for c in conditions})
+    slopes = sorted({c["slope_deg"] for c in conditions})
+    curves = list(dict.fromkeys(c["curve"] for c in conditions))
+    volts = sorted({c["voltage"] for c in conditions})
+    rows = [(p, s) for p in pipes for s in slopes]
+    cols = [(c, v) for c in curves for v in volts]
+    grid = np.full((len(rows), len(cols)), np.nan)
+    text = {}
+    for c in conditions:
+        r = rows.index((c["pipe"], c["slope_deg"]))
+        k = cols.index((c["curve"], c["voltage"]))
+        grid[r, k] = 1.0 if c["stable"] else 0.0
+        d = c.get("max_anchor_displacement_m")
+        text[(r, k)] = "err" if d is None else f"{1e3 * d:.1f}"
+    fig, axes = _figure(1.0 + 0.75 * len(cols), 1.0 + 0.32 * len(rows))
+    ax = axes[0, 0]
+    from matplotlib.colors import ListedColormap
+
+    ax.imshow(grid, cmap=ListedColormap(["#e8a0a0", "#9fd49f"]), vmin=0, vmax=1, aspect="auto")
+    for (r, k), s in text.items():
+        ax.text(k, r, s, ha="center", va="center", fontsize=7)
+    ax.set_xticks(range(len(cols)), [f"{c}\n{v:g} V" for c, v in cols], fontsize=7)
+    ax.set_yticks(range(len(rows)), [f"{p} {s:g}°" for p, s in rows], fontsize=7)
+    ax.grid(False)
+    ax.set_title("Anchor stability (green: stable, red: failed; max displacement in mm)")
+    return _save(fig, path)
+
+
+def displacement_traces(
+    traces: Mapping[str, tuple[np.ndarray, np.ndarray]],
+    threshold_m: float,
+    path: Path,
+    title: str,
+) -> Path:
+    fig, axes = _figure(6.0, 3.4)
+    ax = axes[0, 0]
+    for label, (t, d) in traces.items():
+        ax.plot(t, 1e3 * d, lw=1.0, label=label)
+    for sign in (-1, 1):
+        ax.axhline(sign * 1e3 * threshold_m, color="0.3", ls="--", lw=0.8)
+    ax.plot([], [], "k--", lw=0.8, label=f"threshold ±{1e3 * threshold_m:.1f} mm")
+    ax.set_xlabel("time since anchoring [s]")
+    ax.set_ylabel("anchored module displacement [mm]")
+    ax.set_title(title)
+    ax.legend(fontsize=7, ncol=2)
+    return _save(fig, path)

@@ -1,0 +1,179 @@
+"""One run of the graph: kinematic_sim, gait_planner and recorder as processes, one bag out.
+
+Every node gets the same `-p name:=value` list (the user's --param plus the
+experiment's own), use_sim_time true, and the sim in fast mode. The recorder
+starts first and the gait only once the recorder subscribes to every topic, so
+the bag holds the whole run; on the way out (normal end, error or Ctrl-C) the
+nodes get SIGINT in the order gait_planner, kinematic_sim, recorder, and the
+runner waits for the recorder to close the bag.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import threading
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from snake_analysis.processes import NodeProcess, ProcessError, ros_args, wait_for
+
+NAMESPACE = "/snake"
+# DESIGN.md's topic table: what every bag holds.
+RECORDED = ("joint_commands", "joint_states", "module_states", "head_range", "gait_state",
+            "body_state", "markers", "/diagnostics", "/clock")  # fmt: skip
+# The topics the analyses need; the gait starts once the recorder has them all.
+REQUIRED = ("joint_commands", "joint_states", "module_states", "head_range", "gait_state",
+            "body_state", "/clock")  # fmt: skip
+# Node-specific parameters (names from the packages' docs).
+SIM_FAST = {"sim.real_time_factor": 0.0}  # 0 = as fast as the solver runs
+STARTUP_TIMEOUT_S = 60.0
+
+
+@dataclass
+class RunSpec:
+    name: str  # bag directory name and progress label
+    params: dict[str, Any]  # DESIGN.md parameters for every node
+    drive: Callable[[Any, threading.Event, Callable[[], None]], None]
+    condition: dict[str, Any] = field(default_factory=dict)
+    gait_remaps: tuple[str, ...] = ()  # ros remap rules for gait_planner only
+
+
+class Progress:
+    """One line per change on stderr; a carriage-return status line on a terminal."""
+
+    def __init__(self, stream=None):
+        self.stream = stream or sys.stderr
+        self.tty = self.stream.isatty()
+        self._lock = threading.Lock()
+        self._last: dict[str, str] = {}
+
+    def status(self, label: str, text: str) -> None:
+        with self._lock:
+            if self._last.get(label) == text:
+                return
+            self._last[label] = text
+            line = f"[{label}] {text}"
+            if self.tty:
+                self.stream.write("\r\033[K" + line)
+            else:
+                self.stream.write(line + "\n")
+            self.stream.flush()
+
+    def done(self, label: str, text: str) -> None:
+        with self._lock:
+            self._last.pop(label, None)
+            self.stream.write(("\r\033[K" if self.tty else "") + f"[{label}] {text}\n")
+            self.stream.flush()
+
+
+def node_env(domain_id: int) -> dict[str, str]:
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+def run_graph(
+    spec: RunSpec,
+    out_dir: Path,
+    domain_id: int,
+    abort: threading.Event,
+    progress: Progress,
+    client_factory: Callable[[int], Any],
+) -> Path:
+    """Run spec.drive against a fresh graph; return the closed bag's directory."""
+    from snake_analysis.conversions import store_parameters
+
+    bag = Path(out_dir) / spec.name
+    if bag.exists():
+        raise ProcessError(f"{bag} exists already; choose another --out")
+    logs = Path(out_dir) / "logs" / spec.name
+    env = node_env(domain_id)
+    common = {**spec.params, "use_sim_time": True}
+    recorder_params = {
+        **common,
+        "recorder.output": str(bag),
+        "recorder.topics": list(RECORDED),
+    }
+    procs: dict[str, NodeProcess] = {}
+    client = None
+    try:
+        procs["recorder"] = NodeProcess(
+            "recorder", ros_args(recorder_params, NAMESPACE), env, logs / "recorder.log"
+        )
+        procs["kinematic_sim"] = NodeProcess(
+            "kinematic_sim",
+            ros_args({**common, **SIM_FAST}, NAMESPACE),
+            env,
+            logs / "kinematic_sim.log",
+        )
+        procs["gait_planner"] = NodeProcess(
+            "gait_planner",
+            ros_args(common, NAMESPACE, spec.gait_remaps),
+            env,
+            logs / "gait_planner.log",
+        )
+        client = client_factory(domain_id)
+        alive = list(procs.values())
+
+        def check():
+            if abort.is_set():
+                raise ProcessError("aborted")
+            for p in alive:
+                p.check_alive()
+
+        progress.status(spec.name, "starting nodes")
+        wait_for(
+            lambda: not client.recorder_subscribed(REQUIRED),
+            STARTUP_TIMEOUT_S,
+            "the recorder to subscribe to " + ", ".join(REQUIRED),
+            alive,
+        )
+        progress.status(spec.name, "graph up, recording")
+        spec.drive(client, abort, check)
+        _settle(client, alive)
+    finally:
+        codes = {}
+        if client is not None:
+            client.close()
+        for name in ("gait_planner", "kinematic_sim", "recorder"):
+            if name in procs:
+                codes[name] = procs[name].stop()
+        # Without the recorder's own success there is no bag worth analysing.
+    bad = {n: c for n, c in codes.items() if c not in (0, None)}
+    if bad:
+        detail = "; ".join(f"{n} exit {c}: {procs[n].tail(3)}" for n, c in bad.items())
+        raise ProcessError(f"{spec.name}: nodes did not stop cleanly ({detail})")
+    if not (bag / "metadata.yaml").exists():
+        raise ProcessError(f"{spec.name}: the recorder left no bag at {bag}")
+    store_parameters(bag, spec.params, spec.condition or None)
+    return bag
+
+
+def _settle(client, procs, sim_seconds: float = 0.3, timeout: float = 10.0) -> None:
+    """Let the recorder see the gait's final idle state: sim time moves on a bit more."""
+    first = client.latest_gait()
+    if first is None:
+        return
+    start = first.header.stamp.sec + 1e-9 * first.header.stamp.nanosec
+
+    def later():
+        g = client.latest_gait()
+        return g is not None and (g.header.stamp.sec + 1e-9 * g.header.stamp.nanosec) >= (
+            start + sim_seconds
+        )
+
+    try:
+        wait_for(later, timeout, "sim time to advance after the gait", procs)
+    except ProcessError:
+        time.sleep(0.2)  # a gait_planner that stops publishing when idle: give DDS a moment
+
+
+def experiment_params(user: Mapping[str, Any], fixed: Mapping[str, Any]) -> dict[str, Any]:
+    """The experiment's own settings, with the user's --param on top."""
+    return {**fixed, **user}
