@@ -1,0 +1,125 @@
+"""Lateral equilibrium of the chain between the walls, and the wall normal forces.
+
+Position-controlled servos are stiff springs up to their torque limit: joint j
+exerts tau_j = clip(k (r_j - q_j), +-tau_max) towards its reference r_j. The
+body's lateral shape is the one that minimises the servos' elastic energy
+subject to |y_k| <= D/2 at every joint point; its Lagrange multipliers are the
+wall normal forces, and the optimality conditions are exactly tau = J^T lambda
+with the rigid rows (y0, theta0) of J^T lambda ~ 0 (the walls' forces balance
+among themselves; the floor's lateral friction is not needed). The torque
+limit enters by iteratively reweighting the springs (the Huber form of the
+saturated spring), so lambda is bounded by what the servos can produce.
+
+Each call linearises y(z) around the current shape, solves the QP with a small
+primal active-set method (exact, warm-started from the previous contacts) and
+repeats a few times to absorb the nonlinearity.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from snake_sim import chain
+
+# Rigid-body regularisation relative to the servo stiffness: a weak spring that
+# keeps an unloaded body where it is (the floor's lateral friction does that on
+# the robot); small enough that the walls' forces balance to ~1e-4 N.
+RIGID_WEIGHT = 1e-4
+TOL_Y = 1e-10  # m: a constraint violated by more than this is added
+
+
+@dataclass
+class Lateral:
+    y0: float
+    theta0: float
+    q: np.ndarray  # revolute positions after the walls
+    lam: np.ndarray  # (N+1,) lateral wall force at P_0..P_N, N (>= 0)
+    side: np.ndarray  # (N+1,) +1 touching the +D/2 wall, -1 the -D/2 wall, 0 free
+    torque: np.ndarray  # (N-1,) servo torque, N m
+    active: list[int]  # active constraint ids (warm start of the next call)
+
+
+def solve_lateral(
+    y0: float,
+    theta0: float,
+    q: np.ndarray,
+    s: np.ndarray,
+    ref: np.ndarray,
+    length: float,
+    half_width: float,
+    stiffness: float,
+    tau_max: float,
+    active: list[int] | None = None,
+    iterations: int = 3,
+) -> Lateral:
+    n_points = q.size + 2
+    q = q.copy()
+    rigid = np.array([RIGID_WEIGHT * stiffness / length**2, RIGID_WEIGHT * stiffness])
+    active = list(active or [])
+    mu = np.zeros(0)
+    for _ in range(iterations):
+        theta = chain.headings(theta0, q)
+        ell = chain.segment_lengths(length, s)
+        _, y = chain.points((0.0, y0), theta0, q, s, length)
+        jac = chain.lateral_jacobian(theta, ell)
+        err = ref - q
+        weight = np.full(q.size, stiffness)
+        big = np.abs(err) * stiffness > tau_max
+        weight[big] = tau_max / np.abs(err[big])
+        h_inv = 1.0 / np.concatenate((rigid, weight))
+        dz_free = np.concatenate(([0.0, 0.0], err))
+        # Constraint c: g_c . dz <= b_c; ids 0..P-1 the +D/2 wall, P..2P-1 the -D/2 wall.
+        g = np.vstack((jac, -jac))
+        b = np.concatenate((half_width - y, half_width + y))
+        active = _active_set(g, b, h_inv, dz_free, active)
+        dz, mu = _solve_equality(g, b, h_inv, dz_free, active)
+        y0 += dz[0]
+        theta0 += dz[1]
+        q += dz[2:]
+    lam = np.zeros(n_points)
+    side = np.zeros(n_points, dtype=int)
+    for c, m in zip(active, mu, strict=True):
+        k = c % n_points
+        lam[k] += max(m, 0.0)
+        side[k] = 1 if c < n_points else -1
+    torque = np.clip(stiffness * (ref - q), -tau_max, tau_max)
+    return Lateral(y0, theta0, q, lam, side, torque, active)
+
+
+def _solve_equality(g, b, h_inv, dz_free, active):
+    if not active:
+        return dz_free.copy(), np.zeros(0)
+    ga = g[active]
+    m = (ga * h_inv) @ ga.T
+    m[np.diag_indices_from(m)] += 1e-12 * (np.trace(m) / len(active) + 1e-30)
+    rhs = ga @ dz_free - b[active]
+    mu = np.linalg.lstsq(m, rhs, rcond=None)[0]
+    return dz_free - h_inv * (ga.T @ mu), mu
+
+
+def _active_set(g, b, h_inv, dz_free, warm):
+    n_points = g.shape[0] // 2
+    viol = g @ dz_free - b
+    active = sorted({c for c in warm if viol[c] > -1e-3} | set(np.flatnonzero(viol > TOL_Y)))
+    # A point cannot press both walls: keep the more violated side.
+    chosen: dict[int, int] = {}
+    for c in active:
+        k = c % n_points
+        if k not in chosen or viol[c] > viol[chosen[k]]:
+            chosen[k] = c
+    active = sorted(chosen.values())
+    for _ in range(4 * g.shape[0]):
+        dz, mu = _solve_equality(g, b, h_inv, dz_free, active)
+        if mu.size and mu.min() < -1e-9 * max(1.0, np.abs(mu).max()):
+            active.pop(int(np.argmin(mu)))
+            continue
+        viol = g @ dz - b
+        viol[active] = -np.inf
+        worst = int(np.argmax(viol))
+        if viol[worst] > TOL_Y:
+            active = sorted([*active, worst])
+            continue
+        break
+    return active

@@ -1,0 +1,108 @@
+"""Friction laws of the paper, eq. (4)-(8), and the surface presets.
+
+A law gives, for a contact with normal force F_N, the sliding friction
+magnitude at speed |v| > 0 and the static capacity at v = 0. The direction is
+the balance solver's business (balance.py): at v = 0 the friction is the set
+[-capacity, +capacity] (the sgn of eq. 5/6 read as the set [-1, 1], i.e. the
+limit of the paper's arctan smoothing as its slope goes to infinity), which
+the quasi-static solver can handle exactly because nothing is integrated.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from snake_sim.errors import ConfigError
+
+MODELS = ("coulomb", "viscous", "stiction", "stribeck")
+
+
+@dataclass(frozen=True)
+class FrictionLaw:
+    model: str
+    mu_coulomb: float
+    mu_static: float
+    mu_viscous: float  # s/m: F_v = mu_v F_N v (DESIGN.md)
+    stribeck_velocity: float  # m/s
+    stribeck_exponent: float
+    backward_scale: float = 1.0  # friction for v < 0 relative to v > 0; 1 = symmetric
+
+    def __post_init__(self):
+        if self.model not in MODELS:
+            raise ConfigError(f"friction model {self.model!r} is not one of {', '.join(MODELS)}")
+        for name in ("mu_coulomb", "mu_static", "mu_viscous", "backward_scale"):
+            value = getattr(self, name)
+            if not math.isfinite(value) or value < 0:
+                raise ConfigError(f"friction {name} must be finite and >= 0, got {value}")
+        if self.model in ("stiction", "stribeck") and self.mu_static < self.mu_coulomb:
+            raise ConfigError("friction mu_static must be >= mu_coulomb for stiction/stribeck")
+        if self.model == "stribeck" and not (
+            self.stribeck_velocity > 0 and self.stribeck_exponent > 0
+        ):
+            raise ConfigError("stribeck_velocity and stribeck_exponent must be > 0")
+
+    def static_coefficient(self) -> float:
+        """mu at v = 0: eq. (4) for stiction/Stribeck, the Coulomb set of eq. (5) otherwise."""
+        return self.mu_static if self.model in ("stiction", "stribeck") else self.mu_coulomb
+
+    def sliding_coefficient(self, speed: np.ndarray) -> np.ndarray:
+        """|F_f| / F_N while sliding at speed = |v| > 0 (eq. 5, 5+7, 4+5+7, 8)."""
+        speed = np.abs(np.asarray(speed, dtype=float))
+        mu = np.full_like(speed, self.mu_coulomb)
+        if self.model == "stribeck":
+            decay = np.exp(-np.power(speed / self.stribeck_velocity, self.stribeck_exponent))
+            mu = mu + (self.mu_static - self.mu_coulomb) * decay
+        if self.model != "coulomb":
+            mu = mu + self.mu_viscous * speed
+        return mu
+
+    def force(self, velocity: np.ndarray, normal: np.ndarray) -> np.ndarray:
+        """Friction force along x of sliding contacts (v != 0); 0 where v == 0."""
+        velocity = np.asarray(velocity, dtype=float)
+        scale = np.where(velocity < 0, self.backward_scale, 1.0)
+        return -np.sign(velocity) * scale * self.sliding_coefficient(velocity) * normal
+
+
+# ABS modules on a smooth pipe wall (PVC / acrylic). Values are typical handbook
+# figures for a polymer pair, not fitted to any experiment of the paper:
+#   dry: ABS on PVC, mu about 0.3-0.5 (Coulomb, eq. 5);
+#   oil: boundary/mixed lubrication by a thin light-oil film, mu_c about 0.1,
+#        plus a viscous part that adds about a third of mu_c at the actuator's
+#        13 mm/s (eq. 5 + 7);
+#   lubricant (grease): breakaway well above the sliding level, decaying over a
+#        few mm/s (Stribeck, eq. 8, Gaussian exponent k = 2).
+PRESETS: dict[str, FrictionLaw] = {
+    "dry": FrictionLaw("coulomb", 0.40, 0.45, 0.0, 0.005, 2.0),
+    "oil": FrictionLaw("viscous", 0.12, 0.14, 3.0, 0.005, 2.0),
+    "lubricant": FrictionLaw("stribeck", 0.08, 0.20, 2.0, 0.004, 2.0),
+}
+
+_OVERRIDES = {
+    "friction.mu_coulomb": "mu_coulomb",
+    "friction.mu_static": "mu_static",
+    "friction.mu_viscous": "mu_viscous",
+    "friction.stribeck_velocity": "stribeck_velocity",
+    "friction.stribeck_exponent": "stribeck_exponent",
+}
+
+
+def law_from_params(values: dict, backward_scale: float = 1.0) -> FrictionLaw:
+    """The pipe.surface preset, overridden by every friction.* value that is set."""
+    surface = values.get("pipe.surface", "dry")
+    if surface not in PRESETS:
+        raise ConfigError(f"pipe.surface {surface!r} is not one of {', '.join(PRESETS)}")
+    changes: dict = {"backward_scale": float(backward_scale)}
+    model = values.get("friction.model", "") or ""
+    if model:
+        changes["model"] = model
+    for name, field in _OVERRIDES.items():
+        value = values.get(name, math.nan)
+        if value is not None and not math.isnan(float(value)):
+            changes[field] = float(value)
+    try:
+        return replace(PRESETS[surface], **changes)
+    except ConfigError as exc:
+        raise ConfigError(f"friction for surface {surface!r}: {exc}") from None

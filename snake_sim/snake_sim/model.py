@@ -1,0 +1,359 @@
+"""The snake-in-pipe simulator core: state, one quasi-static step, outputs. No rclpy."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from snake_common.params import SHARED, joint_names, resolve
+
+from snake_sim import actuators, chain, commands
+from snake_sim.balance import solve_balance
+from snake_sim.contact import solve_lateral
+from snake_sim.errors import ConfigError
+from snake_sim.friction import FrictionLaw, law_from_params
+from snake_sim.pipe import Pipe
+from snake_sim.sensor import RangeSensor
+from snake_sim.settings import SIM
+
+GRAVITY = 9.80665
+ALL_SPECS = SHARED + SIM
+STALL_ITERATIONS = 14
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    module_count: int
+    module_length: float
+    module_mass: float
+    stroke: float
+    revolute_limit: float
+    limits: actuators.Limits
+    pipe: Pipe
+    friction: FrictionLaw
+    sensor: RangeSensor
+    servo_band: float
+    start_x: float
+    seed: int
+
+    @classmethod
+    def from_params(cls, overrides: dict | None = None) -> SimConfig:
+        """From DESIGN.md / sim.* parameter values (defaults for what is not given)."""
+        try:
+            v = resolve(overrides or {}, ALL_SPECS)
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
+        if v["sim.range_max"] <= v["sim.range_min"]:
+            raise ConfigError("sim.range_max must be above sim.range_min")
+        return cls(
+            module_count=v["robot.module_count"],
+            module_length=v["robot.module_length"],
+            module_mass=v["robot.module_mass"],
+            stroke=v["robot.linear_stroke"],
+            revolute_limit=v["robot.revolute_limit"],
+            limits=actuators.limits(
+                v["supply_voltage"],
+                v["robot.servo_torque"],
+                v["robot.revolute_speed"],
+                v["robot.linear_force"],
+                v["robot.linear_speed"],
+                v["sim.linear_rated_voltage"],
+            ),
+            pipe=Pipe(
+                v["pipe.shape"],
+                v["pipe.diameter"],
+                v["pipe.slope_deg"],
+                v["robot.module_width"],
+                v["sim.module_height"],
+            ),
+            friction=law_from_params(v, v["sim.friction_backward_scale"]),
+            sensor=RangeSensor(
+                v["sim.obstacle_x"], v["sim.range_min"], v["sim.range_max"], v["sim.range_noise"]
+            ),
+            servo_band=v["sim.servo_band"],
+            start_x=v["sim.start_x"],
+            seed=v["sim.seed"],
+        )
+
+    @property
+    def joint_names(self) -> list[str]:
+        return joint_names(self.module_count)
+
+    @property
+    def stiffness(self) -> float:
+        """Servo spring rate: stall torque reached at a position error of servo_band."""
+        return max(self.limits.tau_max, 1e-9) / self.servo_band
+
+
+@dataclass
+class Snapshot:
+    """What the node publishes, in SI and pipe-frame terms (head first)."""
+
+    time: float
+    joint_names: list[str]
+    joint_position: np.ndarray
+    joint_velocity: np.ndarray
+    joint_effort: np.ndarray
+    revolute_setpoint: np.ndarray
+    linear_setpoint: np.ndarray
+    module_x: np.ndarray
+    module_y: np.ndarray
+    heading: np.ndarray
+    wall_contact: np.ndarray
+    normal_force: np.ndarray  # wall normal per module
+    support_force: np.ndarray  # floor (support) normal per module
+    friction_force: np.ndarray
+    velocity: np.ndarray
+    head_x: float
+    points_x: np.ndarray
+    points_y: np.ndarray
+    point_force: np.ndarray  # lateral wall force lambda at P_0..P_N
+    point_side: np.ndarray  # +1 on the +D/2 wall, -1 on the -D/2 wall, 0 free
+    current: np.ndarray
+    overload: np.ndarray
+    moving: np.ndarray
+    runaway: bool
+
+
+@dataclass
+class _State:
+    time: float = 0.0
+    head: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    theta0: float = 0.0
+    q: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    rev_ref: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    cmd_rev: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    cmd_lin: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    active: list = field(default_factory=list)
+
+
+class SnakeSim:
+    """N modules in a pipe. set_command() stores setpoints; step(dt) advances."""
+
+    def __init__(self, config: SimConfig):
+        self.config = config
+        self.reset()
+
+    # inputs --------------------------------------------------------------------
+    def reset(
+        self,
+        revolute: np.ndarray | None = None,
+        linear: np.ndarray | None = None,
+        config: SimConfig | None = None,
+        head_y: float = 0.0,
+        heading: float = 0.0,
+    ) -> None:
+        """Straight (or the given joint positions) with the head's front at sim.start_x.
+
+        A start shape that does not fit the pipe is pushed into it by the walls
+        in the first step, as the robot would be.
+        """
+        if config is not None:
+            self.config = config
+        cfg = self.config
+        n = cfg.module_count - 1
+        rev = np.zeros(n) if revolute is None else np.asarray(revolute, float).copy()
+        lin = np.zeros(n) if linear is None else np.asarray(linear, float).copy()
+        if rev.shape != (n,) or lin.shape != (n,):
+            raise ConfigError(f"a start pose needs {n} revolute and {n} linear positions")
+        self._state = _State(
+            time=0.0,
+            head=np.array([cfg.start_x, float(head_y)]),
+            theta0=float(heading),
+            q=rev.copy(),
+            s=lin.copy(),
+            rev_ref=rev.copy(),
+            cmd_rev=rev.copy(),
+            cmd_lin=lin.copy(),
+        )
+        self._rng = np.random.default_rng(cfg.seed)
+        self._last = None
+        self._snapshot = self._make_snapshot(
+            np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), None, np.zeros(n, bool), False
+        )
+
+    def set_command(self, names, positions) -> None:
+        """Validate and store setpoints; CommandError leaves the old ones."""
+        cfg = self.config
+        rev, lin = commands.validate(
+            names, positions, cfg.joint_names, cfg.revolute_limit, cfg.stroke
+        )
+        self._state.cmd_rev = rev
+        self._state.cmd_lin = lin
+
+    def hold(self) -> None:
+        """Watchdog: take the measured positions as setpoints."""
+        st = self._state
+        st.cmd_rev, st.cmd_lin, st.rev_ref = st.q.copy(), st.s.copy(), st.q.copy()
+
+    @property
+    def time(self) -> float:
+        return self._state.time
+
+    @property
+    def snapshot(self) -> Snapshot:
+        return self._snapshot
+
+    def range_reading(self) -> float:
+        return self.config.sensor.measure(self._snapshot.head_x, self._rng)
+
+    # the step ------------------------------------------------------------------
+    def step(self, dt: float) -> Snapshot:
+        if not (dt > 0 and math.isfinite(dt)):
+            raise ConfigError(f"time step must be positive, got {dt}")
+        cfg, st = self.config, self._state
+        lim = cfg.limits
+        st.rev_ref = st.rev_ref + np.clip(
+            st.cmd_rev - st.rev_ref, -lim.omega_max * dt, lim.omega_max * dt
+        )
+        ds_cmd = np.clip(st.cmd_lin - st.s, -lim.speed_max * dt, lim.speed_max * dt)
+        s_try = st.s + ds_cmd
+        lat = solve_lateral(
+            st.head[1],
+            st.theta0,
+            st.q,
+            s_try,
+            st.rev_ref,
+            cfg.module_length,
+            0.5 * cfg.pipe.clearance,
+            cfg.stiffness,
+            lim.tau_max,
+            st.active,
+        )
+        support, wall_point = self._normals(lat.lam)
+        old_px, old_cx = self._relative_x(st.theta0, st.q, st.s)
+        gravity = -cfg.module_mass * GRAVITY * math.sin(cfg.pipe.slope)
+
+        def balance_for(s_new):
+            px, cx = self._relative_x(lat.theta0, lat.q, s_new)
+            u = np.concatenate((cx - old_cx, px - old_px))
+            normal = np.concatenate((support, wall_point))
+            return solve_balance(u, normal, cfg.friction, gravity * cfg.module_count, dt)
+
+        scale = np.ones_like(ds_cmd)
+        bal = balance_for(s_try)
+        forces = self._linear_forces(bal.force, gravity)
+        for _ in range(ds_cmd.size):
+            over = np.where(ds_cmd != 0, np.abs(forces) - lim.force_max, -np.inf)
+            j = int(np.argmax(over))
+            if over[j] <= 1e-9:
+                break
+            lo, hi = 0.0, scale[j]
+            for _ in range(STALL_ITERATIONS):
+                scale[j] = 0.5 * (lo + hi)
+                bal = balance_for(st.s + scale * ds_cmd)
+                forces = self._linear_forces(bal.force, gravity)
+                if abs(forces[j]) > lim.force_max:
+                    hi = scale[j]
+                else:
+                    lo = scale[j]
+            scale[j] = lo
+            bal = balance_for(st.s + scale * ds_cmd)
+            forces = self._linear_forces(bal.force, gravity)
+        s_new = st.s + scale * ds_cmd
+        rev_speed = (lat.q - st.q) / dt
+        lin_speed = (s_new - st.s) / dt
+        st.head = np.array([st.head[0] + bal.shift, lat.y0])
+        st.theta0, st.q, st.s, st.active = lat.theta0, lat.q, s_new, lat.active
+        st.time += dt
+        linear_overload = scale < 1.0 - 1e-9
+        self._snapshot = self._make_snapshot(
+            rev_speed,
+            lin_speed,
+            lat.torque,
+            forces,
+            (lat, support, wall_point, bal),
+            linear_overload,
+            bal.runaway,
+        )
+        return self._snapshot
+
+    # pieces ----------------------------------------------------------------------
+    def _relative_x(self, theta0, q, s):
+        px, py = chain.points((0.0, 0.0), theta0, q, s, self.config.module_length)
+        theta = chain.headings(theta0, q)
+        cx, _ = chain.centres(px, py, theta, self.config.module_length)
+        return px, cx
+
+    def _normals(self, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Support normal per module and wall normal per joint point (pipe.py's model)."""
+        cfg = self.config
+        n = cfg.module_count
+        weight = np.full(n, cfg.module_mass * GRAVITY * math.cos(cfg.pipe.slope))
+        # Each module takes half of the lateral force at its two end points.
+        lateral = 0.5 * (lam[:-1] + lam[1:])
+        support, wall = cfg.pipe.normal_forces(weight, lateral)
+        ratio = np.divide(wall, lateral, out=np.ones(n), where=lateral > 0)
+        wall_point = np.zeros(n + 1)
+        wall_point[:-1] += 0.5 * lam[:-1] * ratio
+        wall_point[1:] += 0.5 * lam[1:] * ratio
+        return support, wall_point
+
+    def _linear_forces(self, contact_force: np.ndarray, gravity: float) -> np.ndarray:
+        """Force each linear actuator carries: the external x-forces on the part ahead
+        of it (floor of modules 1..j, wall points P_0..P_{j-1}, their weight)."""
+        n = self.config.module_count
+        floor, wall = contact_force[:n], contact_force[n:]
+        front = np.cumsum(floor)[:-1] + np.cumsum(wall)[:-2] + gravity * np.arange(1, n)
+        return -front
+
+    def _make_snapshot(self, rev_speed, lin_speed, torque, lin_force, solved, lin_over, runaway):
+        cfg, st = self.config, self._state
+        n = cfg.module_count
+        length = cfg.module_length
+        px, py = chain.points(tuple(st.head), st.theta0, st.q, st.s, length)
+        theta = chain.headings(st.theta0, st.q)
+        cx, cy = chain.centres(px, py, theta, length)
+        if solved is None:
+            zeros = np.zeros(n)
+            contact, wall_n, support_n, friction, velocity = (
+                np.zeros(n, bool),
+                zeros,
+                zeros,
+                zeros,
+                zeros,
+            )
+            lam, side = np.zeros(n + 1), np.zeros(n + 1, int)
+        else:
+            lat, support_n, wall_point, bal = solved
+            lam, side = lat.lam, lat.side
+            touching = np.abs(py) >= 0.5 * cfg.pipe.clearance - 1e-6
+            point_contact = (lat.lam > 1e-9) | touching
+            contact = point_contact[:-1] | point_contact[1:]
+            wall_n = 0.5 * (wall_point[:-1] + wall_point[1:])
+            wall_f = bal.force[n:]
+            friction = bal.force[:n] + 0.5 * (wall_f[:-1] + wall_f[1:])
+            velocity = bal.velocity[:n]
+        lim = cfg.limits
+        over = (np.abs(torque) >= lim.tau_max * (1 - 1e-6)) | lin_over
+        overload = np.concatenate((over, [False]))
+        move = (np.abs(st.cmd_rev - st.q) > 1e-3) | (np.abs(st.cmd_lin - st.s) > 1e-4)
+        moving = np.concatenate((move, [False]))
+        return Snapshot(
+            time=st.time,
+            joint_names=cfg.joint_names,
+            joint_position=np.concatenate((st.q, st.s)),
+            joint_velocity=np.concatenate((rev_speed, lin_speed)),
+            joint_effort=np.concatenate((torque, lin_force)),
+            revolute_setpoint=st.cmd_rev.copy(),
+            linear_setpoint=st.cmd_lin.copy(),
+            module_x=cx,
+            module_y=cy,
+            heading=theta,
+            wall_contact=contact,
+            normal_force=wall_n,
+            support_force=support_n,
+            friction_force=friction,
+            velocity=velocity,
+            head_x=float(px[0]),
+            points_x=px,
+            points_y=py,
+            point_force=lam,
+            point_side=side,
+            current=actuators.module_currents(lim, torque, rev_speed, lin_force, lin_speed),
+            overload=overload,
+            moving=moving,
+            runaway=runaway,
+        )

@@ -1,0 +1,79 @@
+"""The simulator's own parameters (sim.*) next to the shared DESIGN.md table."""
+
+from __future__ import annotations
+
+from snake_common.params import ParamSpec
+
+SIM = (
+    ParamSpec(
+        "sim.mode",
+        "realtime",
+        "realtime: wall-clock timer; fast: owns /clock",
+        choices=("realtime", "fast"),
+    ),
+    ParamSpec(
+        "sim.rate_hz", 100.0, "model steps per second of (sim) time", "Hz", min=1.0, max=2000.0
+    ),
+    ParamSpec(
+        "sim.fast_rtf_cap", 0.0, "fast mode: maximum real-time factor, 0 = none", min=0.0, max=1e6
+    ),
+    ParamSpec(
+        "sim.lock_timeout",
+        0.2,
+        "fast mode: wall time to wait for joint_commands "
+        "of the current sim time before stepping anyway",
+        "s",
+        min=0.0,
+        max=10.0,
+    ),
+    ParamSpec("sim.start_x", 0.0, "x of the head's front at reset", "m", min=-100.0, max=100.0),
+    ParamSpec(
+        "sim.obstacle_x",
+        2.0,
+        "x of the pipe end or obstacle the head sensor sees",
+        "m",
+        min=-100.0,
+        max=1000.0,
+    ),
+    ParamSpec("sim.range_min", 0.10, "head sensor minimum range", "m", min=0.0, max=10.0),
+    ParamSpec("sim.range_max", 0.80, "head sensor maximum range", "m", min=0.01, max=100.0),
+    ParamSpec(
+        "sim.range_noise", 0.002, "head sensor noise (standard deviation)", "m", min=0.0, max=1.0
+    ),
+    ParamSpec("sim.seed", 0, "seed of the sensor noise", min=0, max=2**31 - 1, integer=True),
+    ParamSpec(
+        "sim.module_height", 0.047, "module height (circular pipe contact)", "m", min=0.001, max=1.0
+    ),
+    ParamSpec(
+        "sim.servo_band",
+        0.05,
+        "servo position error at which it reaches its stall torque (proportional band)",
+        "rad",
+        min=1e-4,
+        max=1.0,
+    ),
+    ParamSpec(
+        "sim.linear_rated_voltage",
+        6.0,
+        "voltage the linear actuator's force/speed "
+        "are rated at; 0 = not scaled with supply_voltage",
+        "V",
+        min=0.0,
+        max=48.0,
+    ),
+    ParamSpec(
+        "sim.friction_backward_scale",
+        1.0,
+        "friction for motion towards -x relative to +x (1 = symmetric)",
+        min=0.0,
+        max=10.0,
+    ),
+    ParamSpec(
+        "sim.command_timeout",
+        0.0,
+        "hold (log) when joint_commands are older than this; 0 = never stale",
+        "s",
+        min=0.0,
+        max=60.0,
+    ),
+)
