@@ -1,4 +1,38 @@
 #!/usr/bin/env bash
-# The body of `make demo`, run inside the sourced workspace.
-echo "make demo: the locomotion demo does not exist yet (issue: snake-experiment); nothing to run." >&2
-exit 1
+# `make demo` (run inside the sourced workspace): three concertina cycles in the
+# paper's pipe through the node graph, then the per-cycle table and where things are.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+out=${DEMO_OUT:-$root/out/demo}
+if [ -e "$out" ]; then
+    rm -rf "$out.previous"
+    mv "$out" "$out.previous"
+fi
+start=$(date +%s)
+snake-experiment locomotion --cycles 3 --out "$out" "$@"
+python - "$out" "$(( $(date +%s) - start ))" <<'PY'
+import json
+import sys
+from pathlib import Path
+
+out = Path(sys.argv[1])
+s = json.loads((out / "summary.json").read_text())
+rows = s["cycles"]
+print()
+print(f"Concertina locomotion, {s['parameters'].get('pipe.shape', 'rectangular')} pipe "
+      f"(head travel from {s['source']}, prediction eq. (1)/(2))")
+print(f"{'cycle':>5}  {'measured [mm]':>13}  {'predicted [mm]':>14}  {'ratio':>6}")
+for r in rows:
+    ratio = "-" if r["ratio"] is None else f"{r['ratio']:.3f}"
+    print(f"{r['cycle']:>5}  {1e3 * r['head_advance_m']:>13.1f}  {1e3 * r['predicted_m']:>14.1f}"
+          f"  {ratio:>6}")
+total = "-" if s["ratio"] is None else f"{s['ratio']:.3f}"
+print(f"{'total':>5}  {1e3 * s['total_advance_m']:>13.1f}  {1e3 * s['total_predicted_m']:>14.1f}"
+      f"  {total:>6}")
+print()
+print(f"bag:     {out / s['bags'][0]}")
+print(f"summary: {out / 'summary.json'}")
+for f in s["figures"]:
+    print(f"figure:  {out / f}")
+print(f"({sys.argv[2]} s)")
+PY

@@ -131,26 +131,16 @@ def head_travel(
     ax.plot(t - t0, 1e3 * travel, color="#4c72b0", lw=1.2, label=f"measured ({source})")
     if cycles:
         base = float(np.interp(cycles[0]["t_start"], t, travel))
-        ends = [cycles[0]["t_start"]] + [c["t_end"] for c in cycles]
+        ends = np.asarray([cycles[0]["t_start"]] + [c["t_end"] for c in cycles]) - t0
         predicted = base + np.concatenate([[0.0], np.cumsum([c["predicted_m"] for c in cycles])])
-        ax.step(
-            np.asarray(ends) - t0,
-            1e3 * predicted,
-            where="post",
-            color="#c44e52",
-            ls="--",
-            lw=1.2,
-            label="predicted, eq. (1)/(2)",
-        )
         measured = base + np.concatenate([[0.0], np.cumsum([c["head_advance_m"] for c in cycles])])
-        ax.plot(
-            np.asarray(ends) - t0,
-            1e3 * measured,
-            "o",
-            color="#4c72b0",
-            ms=4,
-            label="measured at cycle ends",
-        )
+        ax.plot(ends, 1e3 * predicted, "s--", color="#c44e52", ms=4, lw=1.0,
+                label="predicted at cycle ends, eq. (1)/(2)")  # fmt: skip
+        ax.plot(ends, 1e3 * measured, "o", color="#4c72b0", ms=4, label="measured at cycle ends")
+        for c, x in zip(cycles, ends[1:], strict=True):
+            ax.axvline(x, color="0.6", lw=0.5, ls=":")
+            ax.text(x, 0.02, f"{c['cycle']}", transform=ax.get_xaxis_transform(), ha="right",
+                    fontsize=7, color="0.4")  # fmt: skip
     ax.set_xlabel("time [s]")
     ax.set_ylabel("head travel [mm]")
     ax.set_title("Head travel against the prediction")
@@ -184,6 +174,9 @@ def body_snapshots(
     n = max(len(times), 1)
     fig, axes = _figure(7.0, 1.05 * n + 0.6, rows=n, sharex=True)
     headings = body.headings
+    in_cycle = (body.t >= (times[0] if times else 0.0)) & (body.t <= (times[-1] if times else 0.0))
+    xs = body.positions[in_cycle, :, 0] if in_cycle.any() else body.positions[:, :, 0]
+    x_lo, x_hi = float(xs.min()) - module_length, float(xs.max()) + module_length
     for k, (ax, at) in enumerate(zip(axes[:, 0], times, strict=False)):
         i = int(np.clip(np.searchsorted(body.t, at), 0, body.t.size - 1))
         pos = body.positions[i]
@@ -206,8 +199,9 @@ def body_snapshots(
         ax.plot(pos[0, 0], pos[0, 1], "k>", ms=3)
         for wall in (-pipe_width / 2, pipe_width / 2):
             ax.axhline(wall, color="0.35", lw=1.5)
+        ax.set_xlim(x_lo, x_hi)
         ax.set_ylim(-0.75 * pipe_width, 0.75 * pipe_width)
-        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_aspect("equal", adjustable="box")
         ax.set_ylabel("y [m]")
         ax.text(
             1.0,
@@ -299,7 +293,7 @@ def stability_matrix(conditions: Sequence[dict], path: Path) -> Path:
         grid[r, k] = 1.0 if c["stable"] else 0.0
         d = c.get("max_anchor_displacement_m")
         text[(r, k)] = "err" if d is None else f"{1e3 * d:.1f}"
-    fig, axes = _figure(1.0 + 0.75 * len(cols), 1.0 + 0.32 * len(rows))
+    fig, axes = _figure(max(4.5, 1.6 + 0.75 * len(cols)), 1.3 + 0.32 * len(rows))
     ax = axes[0, 0]
     from matplotlib.colors import ListedColormap
 
@@ -309,7 +303,8 @@ def stability_matrix(conditions: Sequence[dict], path: Path) -> Path:
     ax.set_xticks(range(len(cols)), [f"{c}\n{v:g} V" for c, v in cols], fontsize=7)
     ax.set_yticks(range(len(rows)), [f"{p} {s:g}°" for p, s in rows], fontsize=7)
     ax.grid(False)
-    ax.set_title("Anchor stability (green: stable, red: failed; max displacement in mm)")
+    ax.set_title("Anchor stability")
+    ax.set_xlabel("green: stable, red: failed; numbers: max anchor displacement [mm]", fontsize=7)
     return _save(fig, path)
 
 
