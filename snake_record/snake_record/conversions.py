@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib
 import os
+import re
 from collections.abc import Iterable, Iterator
 from typing import Any, NamedTuple
 
@@ -37,18 +38,18 @@ def message_class(type_name: str) -> Any:
         module = importlib.import_module(f"{package}.{kind}")
     except ImportError as exc:
         raise BagReadError(f"cannot import {package}.{kind} for {type_name}: {exc}") from exc
-    # Action/service internals are attributes of the interface: Locomote_Feedback -> Locomote.
     obj = getattr(module, name, None)
     if obj is None and "_" in name:
-        obj = module
-        for part in name.split("_"):
-            obj = getattr(obj, part, None)
-            if obj is None:
-                break
-        if obj is not None and not hasattr(obj, "_TYPE_SUPPORT"):
+        # Action and service internals (Locomote_FeedbackMessage, Trigger_Event) live in the
+        # interface's generated module, snake_msgs.action._locomote.
+        base = name.split("_", 1)[0]
+        private = "_" + re.sub(r"(?<=[a-z0-9])([A-Z])", r"_\1", base).lower()
+        try:
+            obj = getattr(importlib.import_module(f"{package}.{kind}.{private}"), name, None)
+        except ImportError:
             obj = None
-    if obj is None:
-        raise BagReadError(f"{package}.{kind} has no type {name}")
+    if obj is None or not hasattr(obj, "_TYPE_SUPPORT"):
+        raise BagReadError(f"{package}.{kind} has no message type {name}")
     return obj
 
 
