@@ -131,7 +131,7 @@ def test_recover_refuses_what_is_not_a_bag(tmp_path):
     with pytest.raises(BagReadError, match="no bag directory"):
         recover(tmp_path / "absent")
     (tmp_path / "empty").mkdir()
-    with pytest.raises(BagReadError, match="no .mcap files"):
+    with pytest.raises(BagReadError, match=r"no \.mcap files"):
         recover(tmp_path / "empty")
 
 
@@ -140,7 +140,7 @@ def run_cli(*args: str) -> subprocess.CompletedProcess:
 
 
 def test_cli_recover_info_and_check(flushed_bag, tmp_path):
-    bag, sent, flushed_at = flushed_bag
+    bag, _sent, flushed_at = flushed_bag
     copy = cut_copy(bag, tmp_path / "cli", flushed_at[2] + 10)
     info = run_cli("info", str(copy))
     assert info.returncode == 1 and "snake-bag recover" in info.stderr
