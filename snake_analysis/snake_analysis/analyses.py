@@ -212,7 +212,7 @@ def analyse_stability(
         limit = threshold_m or stability.default_threshold(
             float(_param(rec, "gait.linear_protrusion"))
         )
-        res = stability.analyse(rec, limit)
+        res = stability.analyse(rec, limit, stability.rear_modules(rec))
         cond.update(res.to_dict())
         cond["bag"] = rec.name
         conditions.append(cond)

@@ -29,7 +29,7 @@ RECORDED = ("joint_commands", "joint_states", "module_states", "head_range", "ga
 REQUIRED = ("joint_commands", "joint_states", "module_states", "head_range", "gait_state",
             "body_state", "/clock")  # fmt: skip
 # Node-specific parameters (names from the packages' docs).
-SIM_FAST = {"sim.real_time_factor": 0.0}  # 0 = as fast as the solver runs
+SIM_FAST = {"sim.mode": "fast"}  # the sim owns /clock and steps in lockstep with commands
 STARTUP_TIMEOUT_S = 60.0
 
 

@@ -76,6 +76,13 @@ def anchor_intervals(t: np.ndarray, anchored: np.ndarray) -> list[tuple[int, flo
     return out
 
 
+def rear_modules(rec: Recording) -> set[int]:
+    """The rear half of the body (1-based): the anchor the front pushes off."""
+    rec.require("gait")
+    n = rec.gait.anchored.shape[1]
+    return set(range(n // 2 + 1, n + 1))
+
+
 def traces(rec: Recording, modules: set[int] | None = None) -> list[AnchorTrace]:
     rec.require("gait", "body")
     body, gait = rec.body, rec.gait
