@@ -1,0 +1,235 @@
+"""Concertina keyframes: the body shapes the 5-phase cycle moves between.
+
+Body layout, head first (module indices 1..N):
+
+    [head extras][front anchor: f][middle: n][rear anchor: f][tail extras]
+
+Each anchor is a *foot* (the module next to the middle, lying flat on the wall
+y = -D/2) followed by f - 1 modules laid onto the anchoring curve, which rises
+to the opposite wall (see curves.py). The n middle modules are either
+
+- tilted: a zigzag of modules at +-asin(D/L), each spanning the pipe from wall
+  to wall (n even, so both feet sit on the same wall), all linear joints
+  retracted; or
+- straight: flat on the wall y = -D/2, with the n + 1 linear joints between
+  the two feet each protruded by n l / (n + 1) (together n l).
+
+The modules next to every protruding joint are then flat and collinear, so the
+protrusion adds to the length along the pipe whichever module of the pair a
+linear joint lengthens. With a foot fixed, going from tilted to straight
+moves the other foot forward by n (L - L cos asin(D/L) + l): eq. (2) for
+m = 2 f + n.
+
+An anchor presses the walls when every curve module's tilt is increased by
+gait.anchor_preload (the commanded shape would cross the walls, so the servos
+push against them), and is released when the tilt is reduced by
+gait.release_clearance. The foot's heading never changes, so pressing or
+releasing one anchor does not move the rest of the body.
+
+Heading convention (kinematics.py): phi_k is the direction module k points
+towards the head, rev_i = phi_i - phi_{i+1}.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from snake_gait.curves import AnchorCurve, CurveFit, lay_modules, modules_per_rise, rise_length
+from snake_gait.errors import GeometryError
+from snake_gait.geometry import Geometry
+from snake_gait.params import GaitSettings
+
+PRESS, TOUCH, RELEASE = "press", "touch", "release"
+
+
+@dataclass(frozen=True)
+class Layout:
+    """0-based module index ranges of the body parts."""
+
+    module_count: int
+    head_extra: int
+    anchor: int  # f
+    middle: int  # n
+
+    @property
+    def front(self) -> range:
+        return range(self.head_extra, self.head_extra + self.anchor)
+
+    @property
+    def middle_modules(self) -> range:
+        start = self.head_extra + self.anchor
+        return range(start, start + self.middle)
+
+    @property
+    def rear(self) -> range:
+        start = self.head_extra + self.anchor + self.middle
+        return range(start, start + self.anchor)
+
+    @property
+    def front_foot(self) -> int:
+        return self.front[-1]
+
+    @property
+    def rear_foot(self) -> int:
+        return self.rear[0]
+
+    @property
+    def stroke_joints(self) -> range:
+        """0-based joints from the front foot / middle joint to the middle / rear foot one."""
+        return range(self.front_foot, self.rear_foot)
+
+    def mask(self, front: bool, rear: bool) -> tuple[bool, ...]:
+        out = [False] * self.module_count
+        for index in self.front if front else ():
+            out[index] = True
+        for index in self.rear if rear else ():
+            out[index] = True
+        return tuple(out)
+
+
+def layout(geometry: Geometry) -> Layout:
+    extra = geometry.module_count - 2 * geometry.anchor_modules - geometry.middle_modules
+    return Layout(
+        module_count=geometry.module_count,
+        head_extra=(extra + 1) // 2,
+        anchor=geometry.anchor_modules,
+        middle=geometry.middle_modules,
+    )
+
+
+@dataclass(frozen=True)
+class AnchorShape:
+    """The anchor's curve modules as laid onto the curve (foot excluded)."""
+
+    curve: AnchorCurve
+    fit: CurveFit
+    per_rise: int  # k, modules forming the amplitude
+
+    def slopes(self, level: float) -> np.ndarray:
+        """Curve-module slopes with their tilt changed by level (rad, + presses)."""
+        base = self.fit.slopes
+        return np.sign(base) * np.maximum(np.abs(base) + level, 0.0)
+
+    def lateral_rise(self, level: float, module_length: float) -> float:
+        """How far across the pipe the anchor reaches from its foot's wall."""
+        rises = np.concatenate([[0.0], np.cumsum(module_length * np.sin(self.slopes(level)))])
+        return float(np.max(rises))
+
+
+class ConcertinaShapes:
+    """Joint vectors of the concertina body shapes for one geometry and settings."""
+
+    def __init__(self, geometry: Geometry, settings: GaitSettings):
+        geometry.check_can_anchor()
+        self.geometry = geometry
+        self.settings = settings
+        self.layout = layout(geometry)
+        self.width = geometry.effective_width()
+        self.tilt = geometry.tilt()
+        self.anchor = self._fit_anchor()
+
+    # construction ---------------------------------------------------------------
+    def _fit_anchor(self) -> AnchorShape:
+        g, s = self.geometry, self.settings
+        count = g.anchor_modules - 1
+        first = modules_per_rise(g.pipe_width, g.module_length)
+        reasons = []
+        for per_rise in range(first, count + 1):
+            try:
+                curve = AnchorCurve(
+                    s.anchor_curve,
+                    self.width,
+                    rise_length(self.width, g.module_length, per_rise),
+                    terms=s.triangle_terms,
+                    ratio=s.cycloid_ratio,
+                    sharpness=s.gaussian_sharpness,
+                )
+                fit = lay_modules(curve, [g.module_length] * count)
+            except GeometryError as exc:
+                reasons.append(f"k = {per_rise}: {exc}")
+                continue
+            shape = AnchorShape(curve, fit, per_rise)
+            reach = shape.lateral_rise(s.anchor_preload, g.module_length)
+            if reach <= self.width:
+                reasons.append(
+                    f"k = {per_rise}: pressed, the anchor reaches {reach:.4g} m across, "
+                    f"not beyond D = {self.width:.4g} m, so it cannot press the far wall"
+                )
+                continue
+            worst = self._worst_joint(shape)
+            if worst > g.revolute_limit:
+                reasons.append(
+                    f"k = {per_rise}: anchor joint angle {worst:.4g} rad > robot.revolute_limit "
+                    f"{g.revolute_limit:.4g} rad"
+                )
+                continue
+            return shape
+        raise GeometryError(
+            f"no {s.anchor_curve} anchor of f = {g.anchor_modules} modules (L = "
+            f"{g.module_length:.4g} m) fits D = {self.width:.4g} m with preload "
+            f"{s.anchor_preload:.4g} rad: " + "; ".join(reasons or ["f - 1 < modules per rise"])
+        )
+
+    def _worst_joint(self, shape: AnchorShape) -> float:
+        worst = 0.0
+        for level in (self.settings.anchor_preload, -self.settings.release_clearance, 0.0):
+            headings = np.concatenate([[0.0], shape.slopes(level)])
+            worst = max(worst, float(np.max(np.abs(np.diff(headings)))))
+        return worst
+
+    # shapes ---------------------------------------------------------------------
+    def level(self, state: str) -> float:
+        return {
+            PRESS: self.settings.anchor_preload,
+            TOUCH: 0.0,
+            RELEASE: -self.settings.release_clearance,
+        }[state]
+
+    def headings(self, middle_tilted: bool, front: str, rear: str) -> np.ndarray:
+        """phi_k of every module (0-based, head first)."""
+        lay = self.layout
+        phi = np.zeros(lay.module_count)
+        count = lay.anchor - 1
+        front_slopes = self.anchor.slopes(self.level(front))
+        rear_slopes = self.anchor.slopes(self.level(rear))
+        for j in range(count):
+            # curve module j + 1 counted outwards from the foot
+            phi[lay.front_foot - 1 - j] = front_slopes[j]
+            phi[lay.rear_foot + 1 + j] = -rear_slopes[j]
+        if middle_tilted:
+            for i, index in enumerate(lay.middle_modules, start=1):
+                phi[index] = (-1.0) ** i * self.tilt
+        return phi
+
+    def protrusions(self, middle_tilted: bool) -> np.ndarray:
+        lin = np.zeros(self.layout.module_count - 1)
+        if not middle_tilted:
+            n = self.layout.middle
+            lin[list(self.layout.stroke_joints)] = n * self.geometry.linear_protrusion / (n + 1)
+        return lin
+
+    def q(self, middle_tilted: bool, front: str, rear: str) -> np.ndarray:
+        """The joint vector [rev_1..rev_{N-1}, lin_1..lin_{N-1}] of a shape."""
+        phi = self.headings(middle_tilted, front, rear)
+        return np.concatenate([phi[:-1] - phi[1:], self.protrusions(middle_tilted)])
+
+    def cycle_gain(self) -> float:
+        """n (L (1 - cos asin(D/L)) + l): what one cycle moves the body forward."""
+        g = self.geometry
+        return g.middle_modules * (
+            g.module_length * (1.0 - math.cos(self.tilt)) + g.linear_protrusion
+        )
+
+
+# (name, middle tilted at the end, front state, rear state, anchored front, anchored rear)
+CYCLE = (
+    ("handover", True, RELEASE, PRESS, True, True),
+    ("push", False, RELEASE, PRESS, False, True),
+    ("anchor_front", False, PRESS, PRESS, True, True),
+    ("release_rear", False, PRESS, RELEASE, True, False),
+    ("pull", True, PRESS, RELEASE, True, False),
+)
+START = (True, PRESS, RELEASE)  # the cycle starts (and ends) where "pull" ends

@@ -1,0 +1,135 @@
+"""Parameters only the gait uses (DESIGN.md's shared table is snake_common.params).
+
+The same ParamSpec table serves the core (GaitSettings.from_params) and the
+gait_planner node (declared with descriptors through snake_common.ros_params).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from snake_common.params import ParamSpec
+
+PLAN_SPECS = (
+    ParamSpec(
+        "gait.middle_modules",
+        0,
+        "n, modules between the rear and the front anchor; 0 = N - 2 f",
+        min=0,
+        max=62,
+        integer=True,
+    ),
+    ParamSpec(
+        "gait.anchor_preload",
+        0.08,
+        "tilt added to every anchoring module beyond the wall-spanning tilt, so it presses",
+        "rad",
+        min=0.0,
+        max=0.5,
+    ),
+    ParamSpec(
+        "gait.release_clearance",
+        0.03,
+        "tilt taken from a released anchor's modules so they lift off the wall",
+        "rad",
+        min=0.0,
+        max=0.5,
+    ),
+    ParamSpec(
+        "gait.speed_scale",
+        1.0,
+        "fraction of robot.revolute_speed / robot.linear_speed the trajectories may use",
+        min=0.01,
+        max=1.0,
+    ),
+    ParamSpec("gait.min_phase_s", 0.2, "shortest phase duration", "s", min=0.01, max=600.0),
+    ParamSpec(
+        "gait.triangle_terms",
+        4,
+        "Fourier terms kept of the triangular curve, eq. (9)",
+        min=1,
+        max=50,
+        integer=True,
+    ),
+    ParamSpec(
+        "gait.cycloid_ratio",
+        1.0,
+        "d / r of the cycloid, eq. (11): < 1 shortens, > 1 expands",
+        min=0.05,
+        max=1.5,
+    ),
+    ParamSpec(
+        "gait.gaussian_sharpness",
+        0.35,
+        "c of the Gaussian, eq. (12), as a fraction of the wall-to-wall rise",
+        min=0.05,
+        max=2.0,
+    ),
+)
+
+NODE_SPECS = (
+    ParamSpec(
+        "gait.closed_loop",
+        True,
+        "start a phase only when joint_states has reached the previous phase's end",
+    ),
+    ParamSpec(
+        "gait.phase_tolerance_rad",
+        0.03,
+        "closed loop: revolute joints count as arrived within this",
+        "rad",
+        min=1e-4,
+        max=0.5,
+    ),
+    ParamSpec(
+        "gait.phase_tolerance_m",
+        0.002,
+        "closed loop: linear joints count as arrived within this",
+        "m",
+        min=1e-5,
+        max=0.05,
+    ),
+    ParamSpec(
+        "gait.phase_timeout_s",
+        10.0,
+        "closed loop: abort when the joints have not arrived this long after a phase's end",
+        "s",
+        min=0.1,
+        max=600.0,
+    ),
+)
+
+ALL_SPECS = PLAN_SPECS + NODE_SPECS
+
+
+@dataclass(frozen=True)
+class GaitSettings:
+    """Gait choices that are not geometry (pattern, curve, preload, timing)."""
+
+    pattern: str = "concertina"
+    anchor_curve: str = "triangular"
+    anchor_preload: float = 0.08
+    release_clearance: float = 0.03
+    speed_scale: float = 1.0
+    min_phase_s: float = 0.2
+    triangle_terms: int = 4
+    cycloid_ratio: float = 1.0
+    gaussian_sharpness: float = 0.35
+
+    @classmethod
+    def from_params(cls, values: Mapping[str, Any]) -> GaitSettings:
+        """From a dict holding gait.pattern, gait.anchor_curve and (optionally) PLAN_SPECS."""
+        get = {spec.name: spec.coerce(values.get(spec.name, spec.default)) for spec in PLAN_SPECS}
+        return cls(
+            pattern=str(values.get("gait.pattern", "concertina")),
+            anchor_curve=str(values.get("gait.anchor_curve", "triangular")),
+            anchor_preload=float(get["gait.anchor_preload"]),
+            release_clearance=float(get["gait.release_clearance"]),
+            speed_scale=float(get["gait.speed_scale"]),
+            min_phase_s=float(get["gait.min_phase_s"]),
+            triangle_terms=int(get["gait.triangle_terms"]),
+            cycloid_ratio=float(get["gait.cycloid_ratio"]),
+            gaussian_sharpness=float(get["gait.gaussian_sharpness"]),
+        )
