@@ -84,7 +84,7 @@ def test_information_criteria_follow_the_gaussian_likelihood():
     # AIC = 2k - 2 ln L and BIC = k ln n - 2 ln L at the MLE noise level, up to a
     # constant shared by all models: compare differences between models.
     v, f, fn = synthetic("stiction", TRUTH["stiction"], seed=5)
-    fits = fr.fit_all(v, f, fn)
+    fits = fr.fit_all(v, f, fn, force_resolution=0.0)
     ll = []
     for fit in fits:
         resid = f - fr.force(fit.model, v, fn, fit.params)
@@ -106,6 +106,13 @@ def test_bic_prefers_the_simpler_law_when_extra_terms_are_zero():
         v, f, fn = synthetic("coulomb", TRUTH["coulomb"], seed=100 + seed)
         picks.append(fr.analyse(v, f, fn).best.model)
     assert picks.count("coulomb") >= 19
+
+
+def test_exact_data_pick_the_simplest_law_that_fits_within_the_resolution():
+    # A noise-free simulation: every richer law fits to rounding error as well.
+    for model in ("coulomb", "viscous", "stribeck"):
+        v, f, fn = synthetic(model, TRUTH[model], seed=0, noise=0.0)
+        assert fr.analyse(v, f, fn).best.model == model
 
 
 def test_unconstrained_parameter_has_no_standard_error():

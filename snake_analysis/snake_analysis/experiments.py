@@ -41,10 +41,16 @@ class FrictionProfile:
     """Out and back at every speed, with a short rest between segments."""
 
     segments: tuple[Segment, ...]
-    rest_s: float = 0.5
+    rest_s: float = 0.2
 
     @classmethod
-    def build(cls, speeds_m_s: Sequence[float], stroke: float, rest_s: float = 0.5):
+    def build(
+        cls,
+        speeds_m_s: Sequence[float],
+        stroke: float,
+        rest_s: float = 0.2,
+        max_segment_s: float = 4.0,
+    ):
         if not speeds_m_s:
             raise ValueError("no friction speeds")
         if any(not (s > 0 and math.isfinite(s)) for s in speeds_m_s):
@@ -52,8 +58,8 @@ class FrictionProfile:
         low, high = 0.1 * stroke, 0.9 * stroke
         segs = []
         for v in speeds_m_s:
-            # Slow speeds use a shorter travel so that each takes at most ~8 s of sim time.
-            travel = min(high - low, max(8.0 * v, 0.25 * (high - low)))
+            # Slow speeds use a shorter travel so that a segment takes at most max_segment_s.
+            travel = min(high - low, max_segment_s * v)
             segs.append(Segment(low, low + travel, v))
             segs.append(Segment(low + travel, low, v))
         return cls(tuple(segs), rest_s)

@@ -21,7 +21,11 @@ out of every fit.
 Model selection: BIC by default. The four laws are nested; AIC's fixed penalty of
 2 per parameter picks a model with one spurious parameter with a probability of
 about 16 % however much data there is, while BIC's ln(n) penalty makes the
-choice consistent. AIC, AICc and BIC are all reported.
+choice consistent. AIC, AICc and BIC are all reported. The criteria take the
+residual variance plus the quantisation variance r^2 / 12 of a force reading
+(r = 1 mN by default): exact data, such as a noise-free simulation, would
+otherwise rank the laws by floating-point rounding, whereas with the floor two
+laws that both fit to within the resolution tie and the simpler one wins.
 """
 
 from __future__ import annotations
@@ -56,6 +60,9 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "stribeck_exponent": (0.1, 10.0),
 }
 DEFAULT_STICK_VELOCITY = 1e-3  # m/s, v_b: 1/13 of the linear actuator's 13 mm/s
+# N, resolution of a force reading; its quantisation variance r^2/12 is added to
+# each sample's residual in the information criteria (see the module docstring).
+DEFAULT_FORCE_RESOLUTION = 1e-3
 CRITERIA = ("bic", "aic", "aicc")
 
 
@@ -179,11 +186,13 @@ def fit(
     *,
     stick_velocity: float = DEFAULT_STICK_VELOCITY,
     min_speed: float = 0.0,
+    force_resolution: float = DEFAULT_FORCE_RESOLUTION,
 ) -> Fit:
     """Least-squares fit of one law to friction force [N] against velocity [m/s].
 
     Residuals are in newtons: F - F_N g(v; theta). The parameter covariance is
-    s^2 (J^T J)^-1 with s^2 = RSS / (n - p), J the Jacobian at the optimum; a
+    s^2 (J^T J)^-1 with s^2 = (RSS + n r^2 / 12) / (n - p) (r: force_resolution),
+    J the Jacobian at the optimum; a
     parameter that the data do not constrain (a singular direction) gets a
     standard error of None.
     """
@@ -218,12 +227,13 @@ def fit(
             best = res
     rss = float(2.0 * best.cost)
     n = v.size
-    cov = _covariance(best.jac, rss, n, p)
+    floor = n * force_resolution**2 / 12.0
+    cov = _covariance(best.jac, rss + floor, n, p)
     stderr = {}
     for i, name in enumerate(names):
         var = cov[i, i]
         stderr[name] = float(math.sqrt(var)) if np.isfinite(var) and var >= 0 else None
-    aic, aicc, bic = information_criteria(rss, n, p)
+    aic, aicc, bic = information_criteria(rss + floor, n, p)
     return Fit(
         model=model,
         params={name: float(x) for name, x in zip(names, best.x, strict=True)},
