@@ -10,7 +10,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from snake_common.params import ParamSpec
+from snake_common.params import SHARED, ParamSpec, resolve
 
 PLAN_SPECS = (
     ParamSpec(
@@ -133,3 +133,8 @@ class GaitSettings:
             cycloid_ratio=float(get["gait.cycloid_ratio"]),
             gaussian_sharpness=float(get["gait.gaussian_sharpness"]),
         )
+
+
+def resolve_gait(overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """snake_common.params.resolve over the shared table plus the gait's own names."""
+    return resolve(overrides or {}, SHARED + ALL_SPECS)

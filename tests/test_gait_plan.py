@@ -1,0 +1,421 @@
+"""The gait plans: kinematic advance per cycle, limits, continuity, symmetry.
+
+The advance is checked with planar forward kinematics written here, not
+snake_gait.kinematics: modules numbered from the head, rev_i = phi_i -
+phi_{i+1}, module k of length L + lin_k (module N: L). Anchored modules are
+held fixed (ideal anchoring) and the rest of the chain follows the joints.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+from scipy.optimize import minimize_scalar
+from snake_gait.errors import GaitError, LimitError
+from snake_gait.params import resolve_gait
+from snake_gait.plan import build_plan
+
+CURVES = ("triangular", "cycloid", "gaussian")
+
+
+def chain(q: np.ndarray, L: float) -> tuple[np.ndarray, np.ndarray]:
+    """Joint points P_0 (head tip)..P_N (tail tip) and headings, tail at the origin along +x."""
+    half = q.size // 2
+    rev, lin = q[:half], q[half:]
+    n_modules = half + 1
+    phi = np.zeros(n_modules)
+    for k in range(n_modules - 2, -1, -1):
+        phi[k] = phi[k + 1] + rev[k]
+    pts = np.zeros((n_modules + 1, 2))
+    for k in range(n_modules - 1, -1, -1):
+        length = L + (lin[k] if k < half else 0.0)
+        pts[k] = pts[k + 1] + length * np.array([math.cos(phi[k]), math.sin(phi[k])])
+    return pts, phi
+
+
+def module_pose(pts, phi, k):
+    """Front end and heading of 0-based module k."""
+    return pts[k], phi[k]
+
+
+def body(pts, phi, k, L):
+    """Ends of module k's rigid body: its front L; the linear joint at its rear extends it."""
+    front = pts[k]
+    return np.array([front, front - L * np.array([math.cos(phi[k]), math.sin(phi[k])])])
+
+
+def place(q, L, k, pose):
+    """The chain for q moved rigidly so that module k has the given (front end, heading)."""
+    pts, phi = chain(q, L)
+    front, heading = module_pose(pts, phi, k)
+    turn = pose[1] - heading
+    rot = np.array([[math.cos(turn), -math.sin(turn)], [math.sin(turn), math.cos(turn)]])
+    moved = (pts - front) @ rot.T + pose[0]
+    return moved, phi + turn
+
+
+def lateral_extent(pts, angle):
+    return float(np.ptp(pts[:, 1] * math.cos(angle) + pts[:, 0] * math.sin(angle)))
+
+
+def pipe_aligned(q, L):
+    """The chain turned so that it is narrowest across x: x is then the pipe axis."""
+    pts, phi = chain(q, L)
+    grid = np.linspace(-math.pi / 2, math.pi / 2, 20001)
+    best = grid[int(np.argmin([lateral_extent(pts, a) for a in grid]))]
+    step = grid[1] - grid[0]
+    fine = minimize_scalar(
+        lambda a: lateral_extent(pts, a),
+        bounds=(best - step, best + step),
+        method="bounded",
+        options={"xatol": 1e-13},
+    ).x
+    rot = np.array([[math.cos(fine), -math.sin(fine)], [math.sin(fine), math.cos(fine)]])
+    return pts @ rot.T, phi + fine
+
+
+def run_cycles(plan, cycles=1, samples_per_phase=1, shapes=False):
+    """Head and tail x after each phase, holding the anchored modules still.
+
+    shapes=True moves between the phase-end shapes without the press/release
+    layer; there every anchored module must stay exactly where it is. The
+    commanded joints also press anchors into the walls (their modules turn a
+    little), so then the anchor is held at the module nearest the body's middle.
+    """
+    L = plan.geometry.module_length
+    middle = (plan.geometry.module_count - 1) / 2
+    shape = plan.phases[-1].shape_end  # the cycle start without the press layer
+    pts, phi = pipe_aligned(shape, L)
+    if not shapes:
+        ref = min(
+            (k for k, a in enumerate(plan.phases[-1].anchored) if a), key=lambda k: abs(k - middle)
+        )
+        pts, phi = place(plan.start, L, ref, module_pose(pts, phi, ref))
+    first = shape if shapes else plan.start
+    head, tail = [pts[0, 0]], [pts[-1, 0]]
+    q_prev = first
+    for _ in range(cycles):
+        for phase in plan.phases:
+            anchored = [k for k, a in enumerate(phase.anchored) if a]
+            if shapes:
+                targets = [phase.shape_end]
+                joints = plan.geometry.module_count - 1
+                steady = [
+                    k
+                    for k in anchored
+                    if all(
+                        abs(q_prev[j] - phase.shape_end[j]) < 1e-12
+                        and abs(q_prev[j + joints] - phase.shape_end[j + joints]) < 1e-12
+                        for j in (k - 1, k)
+                        if 0 <= j < joints
+                    )
+                ]
+                assert steady, f"phase {phase.name}: every anchored module's joints change"
+                ref = steady[0]
+            else:
+                times = np.linspace(0.0, phase.duration, samples_per_phase + 1)[1:]
+                targets = list(phase.sample(times)[0])
+                ref = min(anchored, key=lambda k: abs(k - middle))
+            for q_now in targets:
+                before_pts, before_phi = pts, phi
+                pts, phi = place(q_now, L, ref, module_pose(before_pts, before_phi, ref))
+                if shapes:  # ideal anchoring: no anchored module's body has moved
+                    for k in anchored:
+                        assert np.allclose(
+                            body(pts, phi, k, L), body(before_pts, before_phi, k, L), atol=1e-9
+                        ), (phase.name, k)
+            q_prev = targets[-1]
+            head.append(pts[0, 0])
+            tail.append(pts[-1, 0])
+    return np.array(head), np.array(tail)
+
+
+def independent_gain(values):
+    L = values["robot.module_length"]
+    D = values["pipe.diameter"] - values["robot.module_width"]
+    n = values["robot.module_count"] - 2 * values["gait.anchor_modules"]
+    n -= n % 2
+    return n * (L - math.sqrt(L * L - D * D) + values["gait.linear_protrusion"])
+
+
+@pytest.mark.parametrize("curve", CURVES)
+def test_concertina_advances_eq1_per_cycle_for_the_papers_robot(curve):
+    values = resolve_gait({"gait.anchor_curve": curve})
+    plan = build_plan(values)
+    expected = independent_gain(values)
+    shape_head, shape_tail = run_cycles(plan, cycles=3, shapes=True)
+    assert shape_head[-1] - shape_head[0] == pytest.approx(3 * expected, rel=1e-9)
+    assert shape_tail[-1] - shape_tail[0] == pytest.approx(3 * expected, rel=1e-9)
+    head, tail = run_cycles(plan, cycles=3)
+    per_cycle_head = head[5::5] - head[0:-1:5]
+    per_cycle_tail = tail[5::5] - tail[0:-1:5]
+    assert np.allclose(per_cycle_head, expected, rtol=1e-9)
+    assert np.allclose(per_cycle_tail, expected, rtol=1e-9)
+
+
+def test_push_moves_the_head_and_pull_the_tail_by_the_whole_gain():
+    values = resolve_gait({})
+    plan = build_plan(values)
+    head, tail = run_cycles(plan, cycles=1)
+    names = [p.name for p in plan.phases]
+    push, pull = names.index("push") + 1, names.index("pull") + 1
+    gain = independent_gain(values)
+    assert head[push] - head[push - 1] == pytest.approx(gain, rel=1e-9)
+    assert tail[push] - tail[push - 1] == pytest.approx(0.0, abs=1e-12)
+    assert tail[pull] - tail[pull - 1] == pytest.approx(gain, rel=1e-9)
+    assert head[pull] - head[pull - 1] == pytest.approx(0.0, abs=1e-12)
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        {"robot.module_count": 10},
+        {"robot.module_count": 9},
+        {"robot.module_count": 12, "gait.anchor_modules": 4},
+        {"gait.anchor_modules": 2, "robot.module_count": 8},
+        {"gait.linear_protrusion": 0.0},
+        {"pipe.diameter": 0.17, "robot.revolute_limit": 3.0},
+    ],
+)
+def test_concertina_advance_for_other_geometries(overrides):
+    values = resolve_gait(overrides)
+    plan = build_plan(values)
+    head, tail = run_cycles(plan, cycles=2, samples_per_phase=4)
+    expected = independent_gain(values)
+    shape_head, _ = run_cycles(plan, cycles=2, shapes=True)
+    assert shape_head[-1] - shape_head[0] == pytest.approx(2 * expected, rel=1e-9)
+    assert head[-1] - head[0] == pytest.approx(2 * expected, rel=1e-9)
+    assert tail[-1] - tail[0] == pytest.approx(2 * expected, rel=1e-9)
+    assert plan.predicted_cycle_distance == pytest.approx(expected, rel=1e-12)
+
+
+geometries = st.fixed_dictionaries(
+    {
+        "robot.module_count": st.integers(5, 16),
+        "gait.anchor_modules": st.integers(2, 4),
+        "robot.module_length": st.floats(0.06, 0.25),
+        "robot.module_width": st.floats(0.02, 0.1),
+        "width_ratio": st.floats(0.05, 0.95),
+        "robot.linear_stroke": st.floats(0.0, 0.08),
+        "protrusion_ratio": st.floats(0.0, 1.0),
+        "robot.revolute_limit": st.floats(0.6, 3.1),
+        "robot.revolute_speed": st.floats(0.2, 5.0),
+        "robot.linear_speed": st.floats(0.005, 0.1),
+        "gait.anchor_curve": st.sampled_from(CURVES),
+        "gait.anchor_preload": st.floats(0.0, 0.15),
+        "gait.release_clearance": st.floats(0.0, 0.1),
+        "gait.speed_scale": st.floats(0.1, 1.0),
+        "gait.pattern": st.sampled_from(("concertina", "concertina", "rectilinear")),
+    }
+)
+
+
+def plan_or_skip(raw):
+    raw = dict(raw)
+    L = raw["robot.module_length"]
+    raw["pipe.diameter"] = raw["robot.module_width"] + raw.pop("width_ratio") * L
+    raw["gait.linear_protrusion"] = raw.pop("protrusion_ratio") * raw["robot.linear_stroke"]
+    values = resolve_gait(raw)
+    try:
+        return values, build_plan(values)
+    except GaitError:
+        assume(False)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
+@given(raw=geometries)
+def test_no_sample_is_beyond_a_joint_or_speed_limit(raw):
+    _, plan = plan_or_skip(raw)
+    _, q, qd, _ = plan.sample_cycle(200.0)
+    tol = 1e-9
+    assert np.all(q >= plan.lower - tol) and np.all(q <= plan.upper + tol)
+    assert np.all(np.abs(qd) <= plan.speed_limits * (1 + 1e-9) + tol)
+    # the phase midpoints are where a rest-to-rest quintic is fastest
+    mids = plan.phase_starts + np.array([p.duration for p in plan.phases]) / 2
+    _, qd_mid, _ = plan.sample(mids)
+    assert np.all(np.abs(qd_mid) <= plan.speed_limits * (1 + 1e-9) + tol)
+    assert np.all(np.abs(plan.sample(0.0)[1]) < 1e-12)
+    revolute_limit = plan.geometry.revolute_limit
+    assert np.all(np.abs(q[:, : q.shape[1] // 2]) <= revolute_limit + tol)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
+@given(raw=geometries)
+def test_advance_per_cycle_matches_eq2_over_geometries(raw):
+    values, plan = plan_or_skip(raw)
+    head, tail = run_cycles(plan, cycles=1, samples_per_phase=2)
+    shape_head, _ = run_cycles(plan, cycles=1, shapes=True)
+    if plan.pattern == "concertina":
+        expected = independent_gain(values)
+    else:
+        expected = values["gait.linear_protrusion"]
+    assert head[-1] - head[0] == pytest.approx(expected, rel=1e-9, abs=1e-12)
+    assert shape_head[-1] - shape_head[0] == pytest.approx(expected, rel=1e-9, abs=1e-12)
+    assert tail[-1] - tail[0] == pytest.approx(expected, rel=1e-9, abs=1e-12)
+
+
+@pytest.mark.parametrize("pattern", ["concertina", "rectilinear"])
+def test_position_and_velocity_are_continuous_across_phases_and_cycles(pattern):
+    plan = build_plan(resolve_gait({"gait.pattern": pattern}))
+    for before, after in zip(plan.phases, plan.phases[1:] + plan.phases[:1], strict=True):
+        q_end, qd_end, qdd_end = before.sample(before.duration)
+        q_start, qd_start, qdd_start = after.sample(0.0)
+        assert np.allclose(q_end, q_start, atol=1e-12)
+        assert np.allclose(qd_end, qd_start, atol=1e-9)
+        assert np.allclose(qdd_end, qdd_start, atol=1e-9)
+    # sampled finely across the whole cycle, no step larger than the speed limit allows
+    t, q, _, _ = plan.sample_cycle(1000.0)
+    steps = np.abs(np.diff(q, axis=0))
+    assert np.all(steps <= plan.speed_limits * np.diff(t)[:, None] * (1 + 1e-6) + 1e-12)
+
+
+def test_phase_durations_follow_the_speed_limits():
+    values = resolve_gait({})
+    plan = build_plan(values)
+    push = next(p for p in plan.phases if p.name == "push")
+    # n + 1 linear joints protrude n l / (n + 1) each at 13 mm/s; a rest-to-rest
+    # quintic peaks at 15/8 of its mean speed
+    stroke = 2 * 0.05 / 3
+    assert push.duration == pytest.approx(15 / 8 * stroke / 0.013, rel=1e-9)
+    slower = build_plan(resolve_gait({"gait.speed_scale": 0.5}))
+    assert slower.cycle_duration == pytest.approx(2 * plan.cycle_duration, rel=1e-9)
+
+
+def test_requested_phase_durations_are_used_or_refused():
+    values = resolve_gait({})
+    base = build_plan(values)
+    longer = [p.duration * 2 for p in base.phases]
+    assert build_plan(values, longer).cycle_duration == pytest.approx(sum(longer))
+    too_short = list(longer)
+    too_short[1] = base.phases[1].duration / 2
+    with pytest.raises(LimitError, match=r"phase 2 \(push\)"):
+        build_plan(values, too_short)
+    with pytest.raises(LimitError, match="5-phase"):
+        build_plan(values, [10.0])
+
+
+def mirrored(q):
+    half = q.size // 2
+    return np.concatenate([q[:half][::-1], q[half:][::-1]])
+
+
+@pytest.mark.parametrize("curve", CURVES)
+@pytest.mark.parametrize("modules", [8, 10, 12])
+def test_phase_end_shapes_are_mirror_symmetric_about_the_middle_joint(curve, modules):
+    plan = build_plan(resolve_gait({"gait.anchor_curve": curve, "robot.module_count": modules}))
+    assert len(plan.phases) == 5
+    for phase in plan.phases[2:]:
+        # rev_i = rev_{N-i}, lin_i = lin_{N-i}
+        assert np.allclose(phase.shape_end, mirrored(phase.shape_end), atol=1e-12), phase.name
+    # where both anchors press (end of phase 3) the commanded joints are symmetric too
+    third = plan.phases[2]
+    assert third.anchored == tuple(reversed(third.anchored))
+    assert np.allclose(third.q_end, mirrored(third.q_end), atol=1e-12)
+
+
+def test_phases_one_and_two_are_not_symmetric_as_commanded():
+    plan = build_plan(resolve_gait({}))
+    for phase in plan.phases[:2]:
+        assert not np.allclose(phase.q_end, mirrored(phase.q_end))
+
+
+def aligned_pair(phase, L, middle):
+    """Phase-end shape aligned with the pipe, and the commanded joints placed on it."""
+    geometric, phi = pipe_aligned(phase.shape_end, L)
+    commanded, _ = place(phase.q_end, L, middle, module_pose(geometric, phi, middle))
+    return geometric, commanded
+
+
+def test_anchors_press_beyond_the_wall_by_the_preload():
+    values = resolve_gait({"gait.anchor_preload": 0.1, "gait.release_clearance": 0.0})
+    plan = build_plan(values)
+    L = values["robot.module_length"]
+    D = values["pipe.diameter"] - values["robot.module_width"]
+    middle = plan.geometry.module_count // 2
+    third = plan.phases[2]  # both anchors pressing, middle straight on one wall
+    geometric, commanded = aligned_pair(third, L, middle)
+    wall = geometric[middle, 1]
+    # the geometric anchors reach the other wall, the commanded (pressing) ones beyond it
+    assert np.ptp(geometric[:, 1]) == pytest.approx(D, abs=1e-6)
+    assert np.min(geometric[:, 1]) == pytest.approx(wall, abs=1e-6)
+    assert np.max(commanded[:, 1]) - wall > D + 0.5 * L * math.sin(0.1)
+    revolute = third.q_end[: third.q_end.size // 2]
+    assert np.all(np.abs(revolute) <= values["robot.revolute_limit"])
+
+
+def test_a_released_anchor_lifts_off_the_far_wall():
+    values = resolve_gait({"gait.release_clearance": 0.05})
+    plan = build_plan(values)
+    L = values["robot.module_length"]
+    D = values["pipe.diameter"] - values["robot.module_width"]
+    f = values["gait.anchor_modules"]
+    middle = plan.geometry.module_count // 2
+    push = next(p for p in plan.phases if p.name == "push")  # front released
+    geometric, commanded = aligned_pair(push, L, middle)
+    wall = geometric[middle, 1]
+    assert np.max(geometric[: f + 1, 1]) - wall == pytest.approx(D, abs=1e-6)
+    assert np.max(commanded[: f + 1, 1]) - wall < D - 0.5 * L * math.sin(0.05)
+    assert np.max(commanded[-f - 1 :, 1]) - wall > D  # the rear presses
+
+
+def test_the_anchor_curve_parameter_changes_the_anchoring_shape():
+    shapes = {
+        curve: build_plan(
+            resolve_gait(
+                {"gait.anchor_curve": curve, "gait.anchor_modules": 3, "robot.module_count": 8}
+            )
+        )
+        .phases[2]
+        .q_end
+        for curve in CURVES
+    }
+    assert not np.allclose(shapes["triangular"], shapes["cycloid"])
+    assert not np.allclose(shapes["triangular"], shapes["gaussian"])
+
+
+def test_rectilinear_moves_one_module_at_a_time():
+    values = resolve_gait({"gait.pattern": "rectilinear", "gait.linear_protrusion": 0.04})
+    plan = build_plan(values)
+    n = values["robot.module_count"]
+    assert len(plan.phases) == n
+    assert plan.predicted_cycle_distance == pytest.approx(0.04)
+    half = n - 1
+    for k, phase in enumerate(plan.phases):
+        assert phase.anchored.count(False) == 1 and not phase.anchored[k]
+        _, q, _, _ = None, *phase.sample(np.linspace(0.0, phase.duration, 50))
+        assert np.allclose(q[:, :half], 0.0)  # straight all the time
+        lin = q[:, half:]
+        # the joints either side of the moving module trade protrusion: the rest is rigid
+        others = [j for j in range(half) if j not in (k - 1, k)]
+        assert np.allclose(lin[:, others], lin[0, others])
+        side = [j for j in (k - 1, k) if 0 <= j < half]
+        if len(side) == 2:
+            assert np.allclose(lin[:, side].sum(axis=1), 0.04)
+    head, tail = run_cycles(plan, cycles=3)
+    assert head[-1] - head[0] == pytest.approx(3 * 0.04, rel=1e-9)
+    assert tail[-1] - tail[0] == pytest.approx(3 * 0.04, rel=1e-9)
+
+
+def test_transition_reaches_the_cycle_start_within_limits():
+    plan = build_plan(resolve_gait({}))
+    outside = np.full(len(plan.joint_names), 5.0)
+    phase = plan.transition(outside)
+    assert np.allclose(phase.q_end, plan.start)
+    q, qd, _ = phase.sample(np.linspace(0.0, phase.duration, 500))
+    assert np.all(q >= plan.lower - 1e-12) and np.all(q <= plan.upper + 1e-12)
+    assert np.all(np.abs(qd) <= plan.speed_limits * (1 + 1e-9))
+
+
+def test_vectorised_sampling_agrees_with_scalar_sampling():
+    plan = build_plan(resolve_gait({}))
+    t = np.linspace(0.0, plan.cycle_duration, 37)
+    q, qd, qdd = plan.sample(t)
+    for i, ti in enumerate(t):
+        qs, qds, qdds = plan.sample(float(ti))
+        assert np.allclose(q[i], qs) and np.allclose(qd[i], qds) and np.allclose(qdd[i], qdds)
+    assert plan.phase_at(0.0) == (1, 0.0)
+    assert plan.phase_at(plan.cycle_duration)[0] == len(plan.phases)
