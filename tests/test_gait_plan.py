@@ -1,8 +1,8 @@
 """The gait plans: kinematic advance per cycle, limits, continuity, symmetry.
 
 The advance is checked with planar forward kinematics written here, not
-snake_gait.kinematics: modules numbered from the head, rev_i = phi_i -
-phi_{i+1}, module k of length L + lin_k (module N: L). Anchored modules are
+snake_gait.kinematics: modules numbered from the head, rev_i = phi_{i+1} -
+phi_i, module k of length L + lin_k (module N: L). Anchored modules are
 held fixed (ideal anchoring) and the rest of the chain follows the joints.
 """
 
@@ -29,7 +29,7 @@ def chain(q: np.ndarray, L: float) -> tuple[np.ndarray, np.ndarray]:
     n_modules = half + 1
     phi = np.zeros(n_modules)
     for k in range(n_modules - 2, -1, -1):
-        phi[k] = phi[k + 1] + rev[k]
+        phi[k] = phi[k + 1] - rev[k]
     pts = np.zeros((n_modules + 1, 2))
     for k in range(n_modules - 1, -1, -1):
         length = L + (lin[k] if k < half else 0.0)

@@ -27,7 +27,7 @@ gait.release_clearance. The foot's heading never changes, so pressing or
 releasing one anchor does not move the rest of the body.
 
 Heading convention (kinematics.py): phi_k is the direction module k points
-towards the head, rev_i = phi_i - phi_{i+1}.
+towards the head, rev_i = phi_{i+1} - phi_i.
 """
 
 from __future__ import annotations
@@ -214,7 +214,7 @@ class ConcertinaShapes:
     def q(self, middle_tilted: bool, front: str, rear: str) -> np.ndarray:
         """The joint vector [rev_1..rev_{N-1}, lin_1..lin_{N-1}] of a shape."""
         phi = self.headings(middle_tilted, front, rear)
-        return np.concatenate([phi[:-1] - phi[1:], self.protrusions(middle_tilted)])
+        return np.concatenate([phi[1:] - phi[:-1], self.protrusions(middle_tilted)])
 
     def cycle_gain(self) -> float:
         """n (L (1 - cos asin(D/L)) + l): what one cycle moves the body forward."""

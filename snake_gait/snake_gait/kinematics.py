@@ -5,7 +5,7 @@ and module i + 1. phi_k is the heading of module k: the direction, in the
 pipe frame (x along the axis in the direction of travel, y lateral,
 counter-clockwise positive), in which module k points towards the head.
 
-    rev_i = phi_i - phi_{i+1}          (rad, 0 = straight)
+    rev_i = phi_{i+1} - phi_i          (rad, 0 = straight; the same as snake_sim.chain)
     length of module k = L + lin_k     (k = 1 .. N-1; module N has no linear joint)
 
 Points P_0 (head tip), P_1 .. P_{N-1} (joints), P_N (tail tip):
@@ -31,9 +31,9 @@ def split(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def headings(q: np.ndarray, tail_heading: float = 0.0) -> np.ndarray:
     """phi_1..phi_N from the joint angles, given the tail module's heading."""
     rev, _ = split(q)
-    # phi_k = phi_N + sum_{i >= k} rev_i
+    # phi_k = phi_N - sum_{i >= k} rev_i
     tail_sums = np.concatenate([np.cumsum(rev[::-1])[::-1], [0.0]])
-    return tail_heading + tail_sums
+    return tail_heading - tail_sums
 
 
 def points(
