@@ -67,8 +67,8 @@ def test_bad_rates_are_refused(rate):
 
 
 def test_remap_rules():
-    assert parse_remaps(["/a:=/b", "/snake/x:=/y"]) == {"/a": "/b", "/snake/x": "/y"}
-    for bad in ["/a=/b", "a:=/b", "/a:=b"]:
+    assert parse_remaps(["/a:=/b", "/snake/x=/y"]) == {"/a": "/b", "/snake/x": "/y"}
+    for bad in ["/a/b", "a:=/b", "/a:=b", "/a=b"]:
         with pytest.raises(BagConfigError, match="remap"):
             parse_remaps([bad])
 

@@ -9,7 +9,9 @@ from collections.abc import Iterable, Iterator
 from typing import Any, NamedTuple
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.duration import Duration
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.qos import (
     DurabilityPolicy,
     HistoryPolicy,
@@ -51,6 +53,25 @@ def message_class(type_name: str) -> Any:
     if obj is None or not hasattr(obj, "_TYPE_SUPPORT"):
         raise BagReadError(f"{package}.{kind} has no message type {name}")
     return obj
+
+
+def declare_string_arrays(node, arrays: dict[str, str]) -> dict[str, list[str]]:
+    """Declare read-only string-array parameters; unset or `[]` means an empty list."""
+    values = {}
+    for name, text in arrays.items():
+        node.declare_parameter(
+            name,
+            [""],
+            ParameterDescriptor(
+                description=text, type=ParameterType.PARAMETER_STRING_ARRAY, read_only=True
+            ),
+        )
+        try:
+            value = node.get_parameter(name).value
+        except ParameterUninitializedException:  # `-p name:=[]` has no element type
+            value = []
+        values[name] = [item for item in value if item]
+    return values
 
 
 def type_hash_string(type_hash: Any) -> str:

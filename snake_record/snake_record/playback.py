@@ -58,11 +58,14 @@ class PlaybackClock:
 
 
 def parse_remaps(rules: list[str]) -> dict[str, str]:
-    """['/a:=/b', ...] -> {'/a': '/b'}; both sides absolute topic names."""
+    """['/a=/b', ...] (or '/a:=/b') -> {'/a': '/b'}; both sides absolute topic names.
+
+    '=' is accepted because `-p player.remap:=[/a:=/b]` is not valid YAML for rcl.
+    """
     remaps = {}
     for rule in rules:
-        source, sep, target = rule.partition(":=")
+        source, sep, target = rule.partition(":=" if ":=" in rule else "=")
         if not sep or not source.startswith("/") or not target.startswith("/"):
-            raise BagConfigError(f"remap {rule!r} is not of the form /from:=/to")
+            raise BagConfigError(f"remap {rule!r} is not of the form /from=/to")
         remaps[source] = target
     return remaps

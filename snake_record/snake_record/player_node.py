@@ -15,7 +15,9 @@ import time
 from dataclasses import replace
 
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.duration import Duration
+from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -24,7 +26,7 @@ from snake_common.ros_params import declare
 from std_srvs.srv import Trigger
 
 from snake_record.bag import bag_metadata, iter_messages
-from snake_record.conversions import message_class, qos_to_rclpy
+from snake_record.conversions import declare_string_arrays, message_class, qos_to_rclpy
 from snake_record.errors import BagConfigError, BagError
 from snake_record.playback import PlaybackClock, parse_remaps
 from snake_record.qos import adapt_offer_to_recorded_offers
@@ -77,7 +79,7 @@ SPECS = [
 ARRAYS = {
     "player.topics": "play only these topics (empty = all)",
     "player.exclude": "never play these topics",
-    "player.remap": "rename topics, each '/from:=/to'",
+    "player.remap": "rename topics, each '/from=/to'",
 }
 WAIT_FOR_SUBSCRIBERS_S = 10.0
 ACK_TIMEOUT_S = 5.0
@@ -88,15 +90,7 @@ class PlayerNode(Node):
         kwargs.setdefault("namespace", DEFAULT_NAMESPACE)
         super().__init__(NAME, **kwargs)
         self.params = declare(self, SPECS, read_only=[s.name for s in SPECS])
-        for name, text in ARRAYS.items():
-            self.declare_parameter(
-                name,
-                [""],
-                ParameterDescriptor(
-                    description=text, type=ParameterType.PARAMETER_STRING_ARRAY, read_only=True
-                ),
-            )
-            self.params[name] = [t for t in self.get_parameter(name).value if t]
+        self.params.update(declare_string_arrays(self, ARRAYS))
         if not self.params["player.bag"]:
             raise BagConfigError("player.bag is required (the bag directory)")
         self.bag = self.params["player.bag"]
@@ -132,16 +126,15 @@ class PlayerNode(Node):
             self.params["player.start_offset"] * 1e9
         )
         self._cond = threading.Condition()
-        self._clock = PlaybackClock(
-            self.start_ns,
-            time.monotonic_ns(),
-            self.params["player.rate"],
-            paused=self.params["player.start_paused"],
+        # Bag time stands still until _prepare() is done (delay, waiting for subscribers).
+        self._schedule = PlaybackClock(
+            self.start_ns, time.monotonic_ns(), self.params["player.rate"], paused=True
         )
         self._step = False
         self._stop = False
         self.done = False
         self.published = 0
+        self.last_ns = self.start_ns
         self.error: BagError | None = None
         for action in ("pause", "resume", "step"):
             self.create_service(Trigger, f"~/{action}", getattr(self, f"_srv_{action}"))
@@ -164,12 +157,19 @@ class PlayerNode(Node):
                 if not self.params["player.loop"] or self._stop:
                     break
                 with self._cond:
-                    self._clock.jump(self.start_ns, time.monotonic_ns())
-            for publisher in self.publishers_by_topic.values():
-                publisher.wait_for_all_acked(rclpy.duration.Duration(seconds=ACK_TIMEOUT_S))
-            self.log().info(f"playback finished: {self.published} messages")
+                    self._schedule.jump(self.start_ns, time.monotonic_ns())
+            with self._cond:  # /clock stays at the last message from here on
+                self._schedule.jump(self.last_ns, time.monotonic_ns())
+                self._schedule.pause(time.monotonic_ns())
+            if not self._stop:
+                for publisher in self.publishers_by_topic.values():
+                    publisher.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
+                self.log().info(f"playback finished: {self.published} messages")
         except BagError as exc:
             self.error = exc
+        except RCLError as exc:
+            if self.context.ok():  # after Ctrl-C the context is gone: that is no error
+                self.error = BagError(f"publishing failed: {exc}")
         finally:
             self.done = True
 
@@ -188,8 +188,10 @@ class PlayerNode(Node):
             else:
                 self.log().warning(f"playing without {wanted} subscriber(s) on every topic")
         with self._cond:  # the schedule starts now, not at construction
-            if not self._clock.paused:
-                self._clock.jump(self.start_ns, time.monotonic_ns())
+            now = time.monotonic_ns()
+            self._schedule.jump(self.start_ns, now)
+            if not self.params["player.start_paused"]:
+                self._schedule.resume(now)
 
     def _play_once(self) -> None:
         for _schema, channel, message in iter_messages(self.bag, list(self.publishers_by_topic)):
@@ -199,19 +201,20 @@ class PlayerNode(Node):
                 return
             self.publishers_by_topic[channel.topic].publish(bytes(message.data))
             self.published += 1
+            self.last_ns = message.log_time
 
     def _wait_until_due(self, bag_ns: int) -> bool:
         with self._cond:
             while not self._stop:
                 now = time.monotonic_ns()
-                if self._clock.paused:
+                if self._schedule.paused:
                     if self._step:
                         self._step = False
-                        self._clock.jump(bag_ns, now)
+                        self._schedule.jump(bag_ns, now)
                         return True
                     self._cond.wait(0.1)
                     continue
-                due = self._clock.wall_time(bag_ns)
+                due = self._schedule.wall_time(bag_ns)
                 if due <= now:
                     return True
                 self._cond.wait(min((due - now) / 1e9, 0.1))
@@ -220,28 +223,28 @@ class PlayerNode(Node):
     # -- services and timers -----------------------------------------------------------------
     def _publish_clock(self) -> None:
         with self._cond:
-            bag_now = self._clock.bag_time(time.monotonic_ns())
+            bag_now = self._schedule.bag_time(time.monotonic_ns())
         msg = Clock()
         msg.clock.sec, msg.clock.nanosec = divmod(bag_now, 1_000_000_000)
         self._clock_pub.publish(msg)
 
     def _srv_pause(self, _request, response):
         with self._cond:
-            self._clock.pause(time.monotonic_ns())
+            self._schedule.pause(time.monotonic_ns())
             self._cond.notify_all()
         response.success, response.message = True, "paused"
         return response
 
     def _srv_resume(self, _request, response):
         with self._cond:
-            self._clock.resume(time.monotonic_ns())
+            self._schedule.resume(time.monotonic_ns())
             self._cond.notify_all()
         response.success, response.message = True, "playing"
         return response
 
     def _srv_step(self, _request, response):
         with self._cond:
-            if not self._clock.paused:
+            if not self._schedule.paused:
                 response.success, response.message = False, "step needs the player paused"
                 return response
             self._step = True
@@ -268,7 +271,7 @@ def main(args=None) -> None:
             raise node.error
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (BagError, ParameterError) as exc:
+    except (BagError, ParameterError, ParameterException, NameValidationException) as exc:
         print(f"{NAME}: error: {exc}", file=sys.stderr, flush=True)
         code = 1
     finally:

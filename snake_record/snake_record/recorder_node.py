@@ -16,8 +16,8 @@ from pathlib import Path
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from snake_common.params import ParameterError, ParamSpec
@@ -26,6 +26,7 @@ from std_srvs.srv import Trigger
 
 from snake_record.bag_writer import COMPRESSION, BagWriter
 from snake_record.conversions import (
+    declare_string_arrays,
     diagnostic_array,
     message_class,
     qos_from_rclpy,
@@ -124,15 +125,7 @@ class RecorderNode(Node):
         super().__init__(NAME, **kwargs)
         read_only = [s.name for s in SPECS]  # a recording's setup is fixed once it runs
         self.params = declare(self, SPECS, read_only=read_only)
-        for name, text in ARRAYS.items():
-            self.declare_parameter(
-                name,
-                [""],
-                ParameterDescriptor(
-                    description=text, type=ParameterType.PARAMETER_STRING_ARRAY, read_only=True
-                ),
-            )
-            self.params[name] = [t for t in self.get_parameter(name).value if t]
+        self.params.update(declare_string_arrays(self, ARRAYS))
         self.selection = TopicSelection(
             topics=tuple(self.resolve_topic_name(t) for t in self.params["recorder.topics"]),
             regex=self.params["recorder.regex"],
@@ -154,6 +147,7 @@ class RecorderNode(Node):
         self._topic_meta: dict[str, tuple] = {}
         self._lost: dict[str, int] = {}
         self._skipped: set[str] = set()
+        self._not_recorded = 0
 
         self._diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         for action in ("start", "stop", "pause", "resume", "split"):
@@ -271,6 +265,7 @@ class RecorderNode(Node):
 
     def _on_message(self, topic: str, data: bytes, info: dict) -> None:
         if self.state != RECORDING:
+            self._not_recorded += 1  # paused or stopped: received on purpose, not lost
             return
         if self._sim_time:
             log_time = self.get_clock().now().nanoseconds
@@ -309,6 +304,7 @@ class RecorderNode(Node):
         values["messages"] = sum(s.messages for s in stats.values())
         values["bytes"] = sum(s.bytes for s in stats.values())
         values["lost"] = sum(self._lost.values())
+        values["not recorded (paused or stopped)"] = self._not_recorded
         for topic in sorted(self._subs):
             s = stats.get(topic)
             values[f"{topic} messages"] = s.messages if s else 0
@@ -394,7 +390,7 @@ def main(args=None) -> None:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (BagError, ParameterError) as exc:
+    except (BagError, ParameterError, ParameterException, NameValidationException) as exc:
         print(f"{NAME}: error: {exc}", file=sys.stderr, flush=True)
         code = 1
     finally:
