@@ -143,32 +143,36 @@ class BagWriter:
         self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int = 0, sequence=0
     ) -> None:
         """Append one serialized message; splits first when the file is full or old enough."""
-        self._check_writable()
-        if topic not in self._topics:
+        # The hot path of the recorder: checks and bookkeeping kept to plain attribute access.
+        writer = self._writer
+        if writer is None or self._failed is not None:
+            self._check_writable()
+        channel = self._channels.get(topic)
+        if channel is None:
             raise BagConfigError(f"topic {topic!r} was not added to the bag")
-        if self._should_split(log_time_ns):
+        f = self._file
+        splits = self.max_bag_size or self.max_bag_duration_ns
+        if splits and f.message_count and self._should_split(log_time_ns):
             self.split()
-        self._guard(
-            lambda: self._writer.add_message(
-                self._channels[topic], log_time_ns, data, publish_time_ns or log_time_ns, sequence
-            )
-        )
+            writer, channel, f = self._writer, self._channels[topic], self._file
+        try:
+            writer.add_message(channel, log_time_ns, data, publish_time_ns or log_time_ns, sequence)
+        except OSError as exc:
+            raise self._io_error(exc) from exc
         size = len(data)
         self._pending += size + _RECORD_OVERHEAD
         if self._pending > self.chunk_size:
             self._pending = 0  # the mcap Writer has just written the chunk
-        info, _ = self._topics[topic]
-        info.message_count += 1
+        self._topics[topic][0].message_count += 1
         stats = self.stats[topic]
         stats.messages += 1
         stats.bytes += size
-        f = self._file
         if f.message_count == 0:
-            f.starting_time_ns = log_time_ns
+            f.starting_time_ns = self._file_end_ns = log_time_ns
+        elif log_time_ns > self._file_end_ns:
             self._file_end_ns = log_time_ns
-        else:
-            f.starting_time_ns = min(f.starting_time_ns, log_time_ns)
-            self._file_end_ns = max(self._file_end_ns, log_time_ns)
+        elif log_time_ns < f.starting_time_ns:
+            f.starting_time_ns = log_time_ns
         f.duration_ns = self._file_end_ns - f.starting_time_ns
         f.message_count += 1
 
@@ -267,14 +271,18 @@ class BagWriter:
         try:
             return action()
         except OSError as exc:
-            err = BagWriteError(
-                f"writing {self.current_file or self.bag_dir} failed: "
-                f"{exc.strerror or exc} (errno {exc.errno})"
-            )
-            if self._failed is None:
-                self._failed = err
-                self._abandon()
-            raise err from exc
+            raise self._io_error(exc) from exc
+
+    def _io_error(self, exc: OSError) -> BagWriteError:
+        """The error to raise for a failed file operation; the bag stops taking writes."""
+        err = BagWriteError(
+            f"writing {self.current_file or self.bag_dir} failed: "
+            f"{exc.strerror or exc} (errno {exc.errno})"
+        )
+        if self._failed is None:
+            self._failed = err
+            self._abandon()
+        return err
 
     def _abandon(self) -> None:
         """After a write error: drop the broken file handle, keep what is on disk."""

@@ -152,12 +152,12 @@ class PlayerNode(Node):
     def _run(self) -> None:
         try:
             self._prepare()
+            first = True
             while not self._stop:
-                self._play_once()
+                self._play_once(first)
+                first = False
                 if not self.params["player.loop"] or self._stop:
                     break
-                with self._cond:
-                    self._schedule.jump(self.start_ns, time.monotonic_ns())
             with self._cond:  # /clock stays at the last message from here on
                 self._schedule.jump(self.last_ns, time.monotonic_ns())
                 self._schedule.pause(time.monotonic_ns())
@@ -187,16 +187,21 @@ class PlayerNode(Node):
                 time.sleep(0.01)
             else:
                 self.log().warning(f"playing without {wanted} subscriber(s) on every topic")
-        with self._cond:  # the schedule starts now, not at construction
-            now = time.monotonic_ns()
-            self._schedule.jump(self.start_ns, now)
-            if not self.params["player.start_paused"]:
-                self._schedule.resume(now)
 
-    def _play_once(self) -> None:
+    def _play_once(self, first: bool) -> None:
+        anchored = False
         for _schema, channel, message in iter_messages(self.bag, list(self.publishers_by_topic)):
             if message.log_time < self.start_ns:
                 continue
+            if not anchored:
+                # The schedule starts once the first message is in hand: opening the file and
+                # decompressing its first chunk must not delay it against the ones after.
+                with self._cond:
+                    now = time.monotonic_ns()
+                    self._schedule.jump(self.start_ns, now)
+                    if first and not self.params["player.start_paused"]:
+                        self._schedule.resume(now)
+                anchored = True
             if not self._wait_until_due(message.log_time):
                 return
             self.publishers_by_topic[channel.topic].publish(bytes(message.data))

@@ -1,0 +1,279 @@
+"""snake_record benchmarks: writer and recorder throughput, player timing.
+
+- core: BagWriter against the raw mcap Writer on the same payloads (same run, same disk).
+- recorder: the highest publish rate at which a recorder process keeps every message (zero
+  loss), for JointState-sized and 100 kB messages, as a ratio to the raw mcap Writer's rate.
+- player: how far message arrival departs from the bag's schedule.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from mcap.writer import CompressionType, Writer
+from snake_record.bag import read_messages
+from snake_record.bag_writer import BagWriter
+from snake_record.qos import Qos
+from snake_record.schema import DefinitionSource
+
+TRIAL_S = 1.5
+SMALL_RATES = [1000, 2000, 4000, 8000, 16000]
+BIG_RATES = [50, 100, 200, 400, 800]
+BIG_BYTES = 100_000
+
+
+def joint_state(n_joints: int = 14):
+    from sensor_msgs.msg import JointState
+
+    names = [f"rev_{i}" for i in range(1, 8)] + [f"lin_{i}" for i in range(1, 8)]
+    msg = JointState(name=names[:n_joints], position=[0.1] * n_joints, velocity=[0.2] * n_joints)
+    msg.header.frame_id = "pipe"
+    return msg
+
+
+def big_message():
+    from std_msgs.msg import UInt8MultiArray
+
+    # Random bytes: compression cannot make this case look cheaper than it is.
+    data = np.random.default_rng(1).integers(0, 256, BIG_BYTES, dtype=np.uint8)
+    return UInt8MultiArray(data=data.tobytes())
+
+
+def cdr_size(msg) -> bytes:
+    from rclpy.serialization import serialize_message
+
+    return serialize_message(msg)  # size for the core benchmarks (padding does not matter)
+
+
+def raw_mcap_rate(payload: bytes, count: int, tmp: Path) -> float:
+    path = tmp / "raw.mcap"
+    started = time.perf_counter()
+    with open(path, "wb") as f:
+        writer = Writer(f, compression=CompressionType.ZSTD)
+        writer.start(profile="ros2")
+        schema = writer.register_schema("t", "ros2msg", b"")
+        channel = writer.register_channel("/t", "cdr", schema)
+        for i in range(count):
+            writer.add_message(channel, i, payload, i)
+        writer.finish()
+    elapsed = time.perf_counter() - started
+    path.unlink()
+    return count / elapsed
+
+
+def bag_writer_rate(payload: bytes, count: int, tmp: Path, type_name: str) -> float:
+    bag = tmp / "core"
+    started = time.perf_counter()
+    writer = BagWriter(bag, compression="zstd")
+    writer.open()
+    writer.add_topic("/t", type_name, DefinitionSource().get(type_name), [Qos()])
+    last_flush = started
+    for i in range(count):
+        writer.write("/t", payload, i, i)
+        if time.perf_counter() - last_flush >= 1.0:
+            writer.flush()  # as the recorder does once per flush interval (1 s)
+            last_flush = time.perf_counter()
+    writer.close()
+    elapsed = time.perf_counter() - started
+    shutil.rmtree(bag)
+    return count / elapsed
+
+
+class Graph:
+    """A publisher/subscriber node in this process and node processes on our own domain."""
+
+    def __init__(self):
+        from harness import claim_domain_id
+
+        os.environ["ROS_DOMAIN_ID"] = str(claim_domain_id())
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        import rclpy
+        import rclpy.executors
+
+        self.rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node("bench_record", context=self.context)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.procs: list[subprocess.Popen] = []
+
+    def start(self, executable: str, params: dict) -> subprocess.Popen:
+        from harness import ros_arguments
+
+        argv = [shutil.which(executable), *ros_arguments(params)]
+        proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        self.procs.append(proc)
+        return proc
+
+    def spin_until(self, predicate, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if predicate():
+                return True
+            self.executor.spin_once(timeout_sec=0.01)
+        return bool(predicate())
+
+    def close(self) -> None:
+        for proc in self.procs:
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+                try:
+                    proc.wait(15)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.rclpy.shutdown(context=self.context)
+
+
+def call(graph: Graph, name: str) -> bool:
+    from std_srvs.srv import Trigger
+
+    client = graph.node.create_client(Trigger, name)
+    try:
+        if not client.wait_for_service(timeout_sec=10):
+            return False
+        future = client.call_async(Trigger.Request())
+        graph.spin_until(future.done, 10)
+        return bool(future.done() and future.result().success)
+    finally:
+        graph.node.destroy_client(client)
+
+
+def zero_loss_rate(graph: Graph, tmp: Path, msg, topic: str, rates: list[int]) -> float:
+    """Highest tried rate at which the recorder's bag holds every published message."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    out = tmp / topic.strip("/").replace("/", "_")
+    recorder = graph.start("recorder", {
+        "recorder.output": str(out), "recorder.topics": [topic],
+        "recorder.start_paused": True, "recorder.diagnostics_period_s": 0.1,
+    })  # fmt: skip
+    written = [0]
+
+    def on_status(array):
+        for status in array.status:
+            if status.name.startswith("/snake/recorder"):
+                values = {v.key: v.value for v in status.values}
+                written[0] = int(values.get("messages", 0))
+
+    status_sub = graph.node.create_subscription(DiagnosticArray, "/diagnostics", on_status, 10)
+    pub = graph.node.create_publisher(
+        type(msg), topic, QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    )
+    graph.spin_until(lambda: pub.get_subscription_count() >= 1, 30)
+    best = 0.0
+    for k, rate in enumerate(rates):
+        # One bag per trial: the first is opened paused, later ones by the start service.
+        call(graph, "/snake/recorder/resume" if k == 0 else "/snake/recorder/start")
+        bag = out if k == 0 else out.with_name(f"{out.name}_{k + 1}")
+        count = int(rate * TRIAL_S)
+        started = time.perf_counter()
+        for i in range(count):
+            due = started + i / rate
+            while time.perf_counter() < due:
+                pass  # pacing the stream: a sleep is too coarse at these rates
+            pub.publish(msg)
+        achieved = count / (time.perf_counter() - started)
+        pub.wait_for_all_acked(graph.rclpy.duration.Duration(seconds=10))
+        graph.spin_until(lambda c=count: written[0] >= c, 10)
+        call(graph, "/snake/recorder/stop")
+        recorded = sum(1 for _ in read_messages(bag))
+        if recorded < count:
+            break  # the recorder lost messages at this rate
+        best = achieved
+        if achieved < 0.9 * rate:
+            break  # this process cannot publish faster: the figure is a lower bound
+    graph.node.destroy_publisher(pub)
+    graph.node.destroy_subscription(status_sub)
+    recorder.send_signal(signal.SIGINT)
+    recorder.wait(15)
+    return best
+
+
+def player_timing(graph: Graph, tmp: Path) -> tuple[float, float]:
+    """(median, 99th percentile) |arrival offset - scheduled offset| in seconds."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+
+    bag = tmp / "timing"
+    js = cdr_size(joint_state())
+    writer = BagWriter(bag)
+    writer.open()
+    writer.add_topic("/timing", "sensor_msgs/msg/JointState",
+                     DefinitionSource().get("sensor_msgs/msg/JointState"), [Qos()])  # fmt: skip
+    period, count = 10_000_000, 200
+    for i in range(count):
+        writer.write("/timing", js, i * period)
+    writer.close()
+    arrivals: list[int] = []
+    graph.node.create_subscription(
+        JointState, "/timing", lambda _m, info: arrivals.append(info["received_timestamp"]),
+        QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE), raw=True,
+    )  # fmt: skip
+    proc = graph.start("player", {"player.bag": str(bag), "player.wait_for_subscribers": 1})
+    graph.spin_until(lambda: len(arrivals) >= count or proc.poll() is not None, 30)
+    graph.spin_until(lambda: len(arrivals) >= count, 5)
+    t = np.array(arrivals[:count], dtype=np.int64)
+    errors = np.abs((t - t[0]) - np.arange(len(t)) * period) / 1e9
+    return float(np.median(errors)), float(np.percentile(errors, 99))
+
+
+def run() -> list[dict]:
+    rows = []
+    tmp = Path(tempfile.mkdtemp(prefix="bench_record-"))
+    try:
+        small = cdr_size(joint_state())
+        big = cdr_size(big_message())
+        raw_small = raw_mcap_rate(small, 100_000, tmp)
+        raw_big = raw_mcap_rate(big, 1000, tmp)
+        core_small = bag_writer_rate(small, 100_000, tmp, "sensor_msgs/msg/JointState")
+        core_big = bag_writer_rate(big, 1000, tmp, "std_msgs/msg/UInt8MultiArray")
+        ref = "raw mcap Writer (zstd), same payload, same run"
+        rows += [
+            {"benchmark": "record.core", "metric": f"BagWriter JointState ({len(small)} B)",
+             "value": core_small, "unit": "msg/s", "reference": ref,
+             "ratio": core_small / raw_small},
+            {"benchmark": "record.core", "metric": "BagWriter 100 kB",
+             "value": core_big, "unit": "msg/s", "reference": ref, "ratio": core_big / raw_big},
+        ]  # fmt: skip
+        graph = Graph()
+        try:
+            rec_small = zero_loss_rate(graph, tmp, joint_state(), "/bench/small", SMALL_RATES)
+            rec_big = zero_loss_rate(graph, tmp, big_message(), "/bench/big", BIG_RATES)
+            median, p99 = player_timing(graph, tmp)
+        finally:
+            graph.close()
+        ref_rec = "raw mcap Writer (zstd) rate, same payload, same run; rates tried: "
+        rows += [
+            {"benchmark": "record.recorder", "metric": "zero-loss rate, JointState",
+             "value": rec_small, "unit": "msg/s",
+             "reference": ref_rec + ",".join(map(str, SMALL_RATES)),
+             "ratio": rec_small / raw_small},
+            {"benchmark": "record.recorder", "metric": "zero-loss rate, 100 kB",
+             "value": rec_big, "unit": "msg/s",
+             "reference": ref_rec + ",".join(map(str, BIG_RATES)), "ratio": rec_big / raw_big},
+            {"benchmark": "record.player", "metric": "timing error, median", "value": median * 1e3,
+             "unit": "ms", "reference": "10 ms message period", "ratio": median / 0.01},
+            {"benchmark": "record.player", "metric": "timing error, p99", "value": p99 * 1e3,
+             "unit": "ms", "reference": "10 ms message period", "ratio": p99 / 0.01},
+        ]  # fmt: skip
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return rows
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+    for row in run():
+        print(row)
