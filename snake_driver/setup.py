@@ -19,5 +19,10 @@ setup(
     maintainer_email="snake-stack@example.org",
     description="RS422 module-bus protocol, the bus_driver lifecycle node and the bus_emulator.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={
+        "console_scripts": [
+            "bus_driver = snake_driver.bus_driver_node:main",
+            "bus_emulator = snake_driver.emulator:main",
+        ]
+    },
 )

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 import random
 
@@ -199,10 +200,8 @@ def test_fuzz_mutated_streams_never_yield_a_frame_that_was_not_sent(seed, rate):
             assert event in sent
             # Decoders on accepted frames raise only the protocol's errors.
             for decode in (p.decode_state, p.decode_identity, p.check_ack, p.decode_setpoints):
-                try:
+                with contextlib.suppress(ProtocolError):
                     decode(event.params if decode is p.decode_setpoints else event)
-                except ProtocolError:
-                    pass
 
 
 # --- payloads ------------------------------------------------------------------------

@@ -81,6 +81,7 @@ class Bus:
         timing: BusTiming | None = None,
         reply_margin_s: float = 0.01,
         retries: int = 2,
+        stats: BusStats | None = None,
         clock: Callable[[], float] = time.monotonic,
     ):
         self.port = port
@@ -89,7 +90,7 @@ class Bus:
         self.retries = retries
         self.clock = clock
         self.parser = StreamParser()
-        self.stats = BusStats()
+        self.stats = stats if stats is not None else BusStats()
 
     # --- port access ------------------------------------------------------------
     def _write(self, data: bytes) -> None:

@@ -1,0 +1,376 @@
+"""bus_driver: the lifecycle node between the ROS graph and the RS422 module bus.
+
+configure  open the port (driver.port), ping modules 1..N, set their watchdog
+activate   torque on, start the bus thread at driver.cycle_rate_hz
+deactivate stop the bus thread, torque off
+cleanup    close the port; shutdown does whatever is still open
+
+The subscription only stores the latest validated command; the bus thread
+runs the cycles (driver.BusDriver) and publishes what they read.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+import time
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.executors import ExternalShutdownException
+from rclpy.lifecycle import Node as LifecycleNode
+from rclpy.lifecycle import State, TransitionCallbackReturn
+from rclpy.signals import SignalHandlerOptions
+from sensor_msgs.msg import JointState, Range
+from snake_common.params import ROBOT, ParameterError
+from snake_common.ros_params import declare
+from std_srvs.srv import Trigger
+
+from snake_driver import conversions as conv
+from snake_driver import protocol as p
+from snake_driver.commands import CommandError, JointLimits
+from snake_driver.driver import BusDriver, DriverConfig
+from snake_driver.driver_params import DRIVER, range_check
+from snake_driver.errors import ProtocolError
+from snake_msgs.msg import ModuleStateArray
+
+QOS_DEPTH = 10
+DIAGNOSTICS_PERIOD_S = 1.0
+
+
+class BusDriverNode(LifecycleNode):
+    def __init__(self, **kwargs):
+        kwargs.setdefault("namespace", "/snake")
+        super().__init__("bus_driver", **kwargs)
+        self.params = declare(self, ROBOT + DRIVER, extra_check=range_check)
+        self.driver: BusDriver | None = None
+        self.estop_early = False  # an e-stop before configure, carried into the driver
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+        self._pubs: dict = {}
+        self._sub = None
+        self._diag_timer = None
+        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", QOS_DEPTH)
+        self._rx_total: dict[int, int] = {}
+        self._rx_raw: dict[int, int] = {}
+        self._last_snapshot = None
+        self._cycles = 0
+        self._overruns = 0
+        self._diag_mark = (time.monotonic(), 0)
+        self.create_service(Trigger, "estop", self._on_estop)
+        self.create_service(Trigger, "reset_estop", self._on_reset_estop)
+        self.create_service(Trigger, "clear_errors", self._on_clear_errors)
+        self._autostart_timer = None
+        if self.params["driver.autostart"]:
+            self._autostart_timer = self.create_timer(1.0, self._autostart)
+
+    # --- lifecycle ----------------------------------------------------------------------
+    def on_configure(self, state: State) -> TransitionCallbackReturn:
+        values = {s.name: self.get_parameter(s.name).value for s in ROBOT + DRIVER}
+        try:
+            self.limits = JointLimits.from_params(values)
+            config = DriverConfig(
+                port=values["driver.port"],
+                baud=values["driver.baud"],
+                reply_timeout_s=values["driver.reply_timeout_s"],
+                retries=values["driver.retries"],
+                command_timeout_s=values["driver.command_timeout_s"],
+                module_watchdog_s=values["driver.module_watchdog_s"],
+                module_watchdog_action=values["driver.module_watchdog_action"],
+                reconnect_period_s=values["driver.reconnect_period_s"],
+                silent_cycles=values["driver.silent_cycles"],
+                probe_period_s=values["driver.probe_period_s"],
+            )
+            driver = BusDriver(config, self.limits, self.get_logger())
+            driver.estop_latched = self.estop_early
+            driver.open()
+        except (ProtocolError, CommandError, ParameterError) as exc:
+            self.get_logger().error(f"configure failed: {exc}")
+            return TransitionCallbackReturn.FAILURE
+        self.values = values
+        self.driver = driver
+        self._rx_total.clear()
+        self._rx_raw.clear()
+        self._pubs = {
+            "joint_states": self.create_lifecycle_publisher(JointState, "joint_states", QOS_DEPTH),
+            "module_states": self.create_lifecycle_publisher(
+                ModuleStateArray, "module_states", QOS_DEPTH
+            ),
+            "head_range": self.create_lifecycle_publisher(Range, "head_range", QOS_DEPTH),
+        }
+        self._sub = self.create_subscription(
+            JointState, "joint_commands", self._on_command, QOS_DEPTH
+        )
+        self._diag_timer = self.create_timer(DIAGNOSTICS_PERIOD_S, self.publish_diagnostics)
+        found = ", ".join(str(i) for i in sorted(driver.identities))
+        self.get_logger().info(
+            f"configured: {config.port} at {config.baud} baud, modules {found}; "
+            f"wire limit {driver.timing.max_cycle_rate(len(driver.ids)):.0f} cycles/s"
+        )
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: State) -> TransitionCallbackReturn:
+        try:
+            self.driver.activate()
+        except ProtocolError as exc:
+            self.get_logger().error(f"activate failed: {exc}")
+            return TransitionCallbackReturn.FAILURE
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._run, name="bus", daemon=True)
+        self._thread.start()
+        self.get_logger().info(f"active: bus cycle at {self.values['driver.cycle_rate_hz']} Hz")
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: State) -> TransitionCallbackReturn:
+        self._stop_thread()
+        self.driver.deactivate()
+        self.get_logger().info("inactive: torque off, bus cycle stopped")
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: State) -> TransitionCallbackReturn:
+        self._release()
+        self.get_logger().info("cleaned up: port closed")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: State) -> TransitionCallbackReturn:
+        self.shutdown_driver()
+        return TransitionCallbackReturn.SUCCESS
+
+    def shutdown_driver(self) -> None:
+        """Stop everything from any state (also used on Ctrl-C)."""
+        self._stop_thread()
+        if self.driver is not None:
+            self.driver.deactivate()
+        self._release()
+
+    def _release(self) -> None:
+        if self.driver is not None:
+            self.estop_early = self.driver.estop_latched
+            self.driver.close()
+            self.driver = None
+        for pub in self._pubs.values():
+            self.destroy_lifecycle_publisher(pub)
+        self._pubs = {}
+        if self._sub is not None:
+            self.destroy_subscription(self._sub)
+            self._sub = None
+        if self._diag_timer is not None:
+            self.destroy_timer(self._diag_timer)
+            self._diag_timer = None
+
+    def _autostart(self) -> None:
+        label = self._state_machine.current_state[1]
+        if label == "unconfigured":
+            self.trigger_configure()
+            label = self._state_machine.current_state[1]
+        if label == "inactive":
+            self.trigger_activate()
+            label = self._state_machine.current_state[1]
+        if label == "active" or label == "finalized":
+            self.destroy_timer(self._autostart_timer)
+            self._autostart_timer = None
+
+    # --- the bus thread ------------------------------------------------------------------
+    def _run(self) -> None:
+        period = 1.0 / self.values["driver.cycle_rate_hz"]
+        next_time = time.monotonic()
+        while not self._stop.is_set():
+            snapshot = self.driver.cycle()
+            if snapshot is not None:
+                self._cycles += 1
+                self._publish(snapshot)
+            next_time += period
+            delay = next_time - time.monotonic()
+            if delay < 0.0:
+                self._overruns += 1
+                next_time = time.monotonic()
+                delay = 0.0
+            self._stop.wait(delay)
+
+    def _stop_thread(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
+            self._thread = None
+
+    def _publish(self, snapshot) -> None:
+        stamp = self.get_clock().now().to_msg()
+        self._last_snapshot = snapshot
+        joints = conv.joint_state(stamp, snapshot.states, self.limits)
+        if joints is not None:
+            self._pubs["joint_states"].publish(joints)
+        extra = {}
+        for module_id, state in snapshot.states.items():
+            raw = state.rx_errors
+            if module_id in snapshot.fresh:
+                last = self._rx_raw.get(module_id, raw)
+                self._rx_total[module_id] = self._rx_total.get(module_id, raw) + (
+                    (raw - last) & 0xFFFF
+                )
+                self._rx_raw[module_id] = raw
+            flags = p.Status.SILENT if module_id in snapshot.silent else 0
+            extra[module_id] = flags | (p.Status.ESTOP if snapshot.estop else 0)
+        self._pubs["module_states"].publish(
+            conv.module_states(stamp, snapshot.states, extra, self._rx_total)
+        )
+        head = snapshot.states.get(1)
+        if head is not None:
+            v = self.values
+            self._pubs["head_range"].publish(
+                conv.head_range(
+                    stamp, head, v["driver.range_fov"], v["driver.range_min"], v["driver.range_max"]
+                )
+            )
+
+    # --- commands and services --------------------------------------------------------------
+    def _on_command(self, msg: JointState) -> None:
+        driver = self.driver
+        if driver is None:
+            return
+        try:
+            target = conv.command_target(msg, self.limits)
+        except CommandError as exc:
+            driver.reject_command()
+            self.get_logger().warning(
+                f"joint_commands refused ({driver.rejected_commands} so far): {exc}",
+                throttle_duration_sec=1.0,
+            )
+            return
+        driver.set_command(target, time.monotonic())
+
+    def _on_estop(self, request, response):
+        if self.driver is None:
+            self.estop_early = True
+            response.message = "e-stop latched; no bus is open"
+        else:
+            response.message = self.driver.estop()
+        response.success = True
+        self.get_logger().warning(response.message)
+        return response
+
+    def _on_reset_estop(self, request, response):
+        if self.driver is None:
+            response.success = self.estop_early
+            response.message = "e-stop reset" if self.estop_early else "e-stop is not latched"
+            self.estop_early = False
+        else:
+            response.success, response.message = self.driver.reset_estop()
+        self.get_logger().info(response.message)
+        return response
+
+    def _on_clear_errors(self, request, response):
+        if self.driver is None:
+            response.success, response.message = False, "not configured"
+            return response
+        response.success, response.message = self.driver.clear_errors()
+        return response
+
+    # --- diagnostics ------------------------------------------------------------------------
+    def publish_diagnostics(self) -> None:
+        driver = self.driver
+        if driver is None:
+            return
+        now = time.monotonic()
+        mark_time, mark_cycles = self._diag_mark
+        rate = (self._cycles - mark_cycles) / max(now - mark_time, 1e-9)
+        self._diag_mark = (now, self._cycles)
+        stats = driver.stats
+        snapshot = self._last_snapshot
+        silent = set(driver.silent)
+        if not driver.link_up:
+            level, message = "error", f"bus adapter lost: {driver.config.port}; reconnecting"
+        elif silent:
+            level, message = "error", f"silent module(s): {', '.join(map(str, sorted(silent)))}"
+        elif driver.estop_latched:
+            level, message = "warn", "e-stop latched (torque off)"
+        elif not driver.active:
+            level, message = "ok", "inactive"
+        elif snapshot is not None and snapshot.holding:
+            level, message = "ok", "holding the measured positions (no fresh command)"
+        else:
+            level, message = "ok", "commanding"
+        mean_rtt = stats.rtt_sum / stats.rtt_count if stats.rtt_count else 0.0
+        bus_values = {
+            "port": driver.config.port,
+            "baud": driver.config.baud,
+            "link": "up" if driver.link_up else "down",
+            "active": driver.active,
+            "cycle_rate_hz": rate,
+            "cycle_rate_target_hz": self.values["driver.cycle_rate_hz"],
+            "wire_limit_hz": driver.timing.max_cycle_rate(len(driver.ids)),
+            "cycles": stats.cycles,
+            "overruns": self._overruns,
+            "rtt_last_ms": stats.rtt_last * 1e3,
+            "rtt_mean_ms": mean_rtt * 1e3,
+            "rtt_max_ms": stats.rtt_max * 1e3,
+            "crc_errors": stats.crc_errors,
+            "framing_errors": stats.framing_errors,
+            "timeouts": stats.timeouts,
+            "retries": stats.retries,
+            "module_errors": stats.module_errors,
+            "stray_frames": stats.stray_frames,
+            "replies": stats.replies,
+            "rejected_commands": driver.rejected_commands,
+            "link_losses": driver.link_losses,
+            "reconnects": driver.reconnects,
+            "estop": driver.estop_latched,
+            "holding": bool(snapshot.holding) if snapshot is not None else True,
+        }
+        statuses = [
+            conv.diagnostic("bus_driver: bus", driver.config.port, level, message, bus_values)
+        ]
+        states = snapshot.states if snapshot is not None else driver.states
+        for module_id in driver.ids:
+            ms = stats.module(module_id)
+            state = states.get(module_id)
+            values = {
+                "replies": ms.replies,
+                "missed": ms.missed,
+                "retries": ms.retries,
+                "rx_errors": self._rx_total.get(module_id, state.rx_errors if state else 0),
+            }
+            if state is not None:
+                values.update(
+                    supply_voltage=state.supply_voltage, current=state.current, status=state.status
+                )
+            if module_id in silent:
+                lvl, msg = "error", "silent: no valid reply"
+            elif state is not None and state.status & (p.ALERT_STATUS | p.Status.WATCHDOG_HOLD):
+                names = [
+                    f.name
+                    for f in p.Status
+                    if state.status & f & (p.ALERT_STATUS | p.Status.WATCHDOG_HOLD)
+                ]
+                lvl, msg = "warn", ", ".join(names)
+            else:
+                lvl, msg = "ok", "ok"
+            statuses.append(
+                conv.diagnostic(
+                    f"bus_driver: module {module_id}", f"snake module {module_id}", lvl, msg, values
+                )
+            )
+        self._diag_pub.publish(conv.diagnostics(self.get_clock().now().to_msg(), statuses))
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def main(args=None) -> int:
+    # rclpy's own handler would invalidate the context while the bus thread still
+    # publishes; Ctrl-C (and docker's SIGTERM) instead unwind through the finally.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
+    node = None
+    try:
+        node = BusDriverNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass  # Ctrl-C: the finally below stops the bus and releases the port
+    finally:
+        if node is not None:
+            node.shutdown_driver()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

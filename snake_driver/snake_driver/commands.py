@@ -1,0 +1,149 @@
+"""Joint commands in, module setpoints out: the limits every setpoint must pass.
+
+A command names every joint exactly once (rev_1..rev_{N-1}, lin_1..lin_{N-1},
+any order) with finite positions inside the joint limits and, if velocities
+are given, speeds within the speed limits. Anything else is refused whole with
+a CommandError and changes nothing. Setpoints are quantized so that the value
+a module decodes is inside the limits too.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from snake_common.params import joint_names
+
+from snake_driver import protocol as p
+
+SLACK = 1e-9  # float noise at a limit (a planner's 0.05 computed as 0.05000000000000001)
+
+
+class CommandError(ValueError):
+    """A joint command that is refused (names, lengths, NaN, limits)."""
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    module_count: int
+    revolute_limit: float
+    linear_stroke: float
+    revolute_speed: float
+    linear_speed: float
+
+    @classmethod
+    def from_params(cls, values: dict) -> JointLimits:
+        return cls(
+            values["robot.module_count"],
+            values["robot.revolute_limit"],
+            values["robot.linear_stroke"],
+            values["robot.revolute_speed"],
+            values["robot.linear_speed"],
+        )
+
+    @property
+    def joints(self) -> int:
+        return self.module_count - 1
+
+    def names(self) -> list[str]:
+        return joint_names(self.module_count)
+
+    def check_encodable(self) -> None:
+        """The wire format must be able to carry every value inside these limits."""
+        if self.revolute_limit > 0x7FFF * p.ANGLE:
+            raise CommandError(f"revolute limit {self.revolute_limit} rad exceeds the wire range")
+        if self.linear_stroke > 0xFFFF * p.POSITION:
+            raise CommandError(f"linear stroke {self.linear_stroke} m exceeds the wire range")
+        if self.revolute_speed > 0xFFFF * p.ANGULAR_SPEED:
+            raise CommandError(f"revolute speed {self.revolute_speed} exceeds the wire range")
+        if self.linear_speed > 0xFFFF * p.LINEAR_SPEED:
+            raise CommandError(f"linear speed {self.linear_speed} exceeds the wire range")
+
+    def clamp(self, revolute: Sequence[float], linear: Sequence[float]):
+        """Measured positions pulled inside the limits (to hold them as setpoints)."""
+        r = self.revolute_limit
+        return (
+            [min(max(q, -r), r) for q in revolute],
+            [min(max(q, 0.0), self.linear_stroke) for q in linear],
+        )
+
+
+@dataclass(frozen=True)
+class Target:
+    revolute: tuple[float, ...]
+    linear: tuple[float, ...]
+
+
+def validate(
+    names: Sequence[str],
+    positions: Sequence[float],
+    velocities: Sequence[float],
+    limits: JointLimits,
+) -> Target:
+    expected = limits.names()
+    if len(names) != len(positions):
+        raise CommandError(f"{len(names)} names but {len(positions)} positions")
+    if velocities and len(velocities) != len(names):
+        raise CommandError(f"{len(names)} names but {len(velocities)} velocities")
+    if len(set(names)) != len(names):
+        raise CommandError("a joint is named twice")
+    unknown = sorted(set(names) - set(expected))
+    if unknown:
+        raise CommandError(f"unknown joint(s) {', '.join(unknown)}")
+    missing = [n for n in expected if n not in set(names)]
+    if missing:
+        raise CommandError(f"missing joint(s) {', '.join(missing)}")
+    by_name = dict(zip(names, positions, strict=True))
+    speeds = dict(zip(names, velocities, strict=True)) if velocities else {}
+    rev, lin = [], []
+    for name in expected:
+        q = float(by_name[name])
+        is_rev = name.startswith("rev_")
+        lo, hi = (
+            (-limits.revolute_limit, limits.revolute_limit)
+            if is_rev
+            else (0.0, limits.linear_stroke)
+        )
+        if not math.isfinite(q):
+            raise CommandError(f"{name}: position {q} is not finite")
+        if not lo - SLACK <= q <= hi + SLACK:
+            raise CommandError(f"{name}: position {q} outside [{lo}, {hi}]")
+        if name in speeds:
+            v = float(speeds[name])
+            vmax = limits.revolute_speed if is_rev else limits.linear_speed
+            if not math.isfinite(v):
+                raise CommandError(f"{name}: velocity {v} is not finite")
+            if abs(v) > vmax * (1 + 1e-6):
+                raise CommandError(f"{name}: velocity {v} beyond the speed limit {vmax}")
+        (rev if is_rev else lin).append(min(max(q, lo), hi))
+    return Target(tuple(rev), tuple(lin))
+
+
+def setpoints(target: Target, limits: JointLimits) -> list[p.Setpoint]:
+    """One setpoint per module (the tail's carries no joint but feeds its watchdog).
+
+    Positions and speeds go through quantize_within, so the decoded values a
+    module sees are never outside the limits; the speed sent is the joint's
+    speed limit (the module tracks the streamed positions up to it).
+    """
+    r, s = limits.revolute_limit, limits.linear_stroke
+    rev_speed = p.quantize_within(
+        limits.revolute_speed, p.ANGULAR_SPEED, 0.0, limits.revolute_speed, "speed"
+    )
+    lin_speed = p.quantize_within(
+        limits.linear_speed, p.LINEAR_SPEED, 0.0, limits.linear_speed, "speed"
+    )
+    out = []
+    for k in range(1, limits.module_count + 1):
+        if k < limits.module_count:
+            rev = p.quantize_within(target.revolute[k - 1], p.ANGLE, -r, r, f"rev_{k}") * p.ANGLE
+            lin = (
+                p.quantize_within(target.linear[k - 1], p.POSITION, 0.0, s, f"lin_{k}") * p.POSITION
+            )
+            out.append(
+                p.Setpoint(k, rev, rev_speed * p.ANGULAR_SPEED, lin, lin_speed * p.LINEAR_SPEED)
+            )
+        else:
+            out.append(p.Setpoint(k))
+    return out
