@@ -62,13 +62,21 @@ def test_front_motion_and_lateral_pressing_do_not_count():
     assert res.max_anchor_displacement_m == pytest.approx(0.0, abs=1e-12)
 
 
-def test_anchor_intervals_follow_the_flags():
+def test_holding_intervals_follow_the_anchored_set():
     t = np.arange(10.0)
-    flags = np.zeros((10, 2), dtype=bool)
-    flags[2:5, 0] = True
-    flags[7:, 0] = True
-    flags[:3, 1] = True
-    assert stability.anchor_intervals(t, flags) == [(1, 2.0, 4.0), (1, 7.0, 9.0), (2, 0.0, 2.0)]
+    flags = np.zeros((10, 4), dtype=bool)
+    flags[0:3, [0, 3]] = True  # front and rear: handover
+    flags[3:6, 3] = True  # rear alone
+    flags[6:9, 2:] = True  # a different rear set
+    assert stability.holding_intervals(t, flags) == [
+        ((1, 4), 0.0, 2.0),
+        ((4,), 3.0, 5.0),
+        ((3, 4), 6.0, 8.0),
+    ]
+    assert stability.holding_intervals(t, flags, allowed={3, 4}) == [
+        ((4,), 3.0, 5.0),
+        ((3, 4), 6.0, 8.0),
+    ]
 
 
 def test_no_anchored_interval_is_an_error():
@@ -80,3 +88,21 @@ def test_no_anchored_interval_is_an_error():
 def test_threshold_must_be_positive():
     with pytest.raises(ValueError, match="positive"):
         stability.analyse(run(0.0), threshold_m=0.0)
+
+
+def test_only_phases_with_the_rear_anchored_alone_count():
+    # Handover before the push: front and rear anchored while the rear module 8 is
+    # turned into the wall (its centre moves 3 mm by the rotation). Not a slip.
+    rec = run(0.0)
+    t = rec.gait.t
+    handover = (t >= 1.0) & (t < 2.0)
+    rec.gait.anchored[handover, 0:3] = True
+    rec.gait.anchored[handover, 5:8] = True
+    rec.body.positions[:, 7, 0] += -0.003 * np.clip(t - 1.0, 0.0, 1.0)
+    rear = stability.rear_modules(rec)
+    assert rear == {5, 6, 7, 8}
+    res = stability.analyse(rec, threshold_m=0.0025, modules=rear)
+    assert res.stable is True
+    assert res.max_anchor_displacement_m == pytest.approx(0.0, abs=1e-12)
+    # Counted without the restriction, the pressing would look like a failure.
+    assert stability.analyse(rec, threshold_m=0.0025).stable is False

@@ -1,10 +1,16 @@
 """Anchor stability: does an anchored module stay put while the front pushes?
 
-The paper follows one anchored module with image correlation. Here the same
-quantity comes from body_state: for every interval in which gait_state marks a
-module as anchored, the module's displacement along the pipe axis from where it
-was when the interval began. The tracked module of a run is the anchored one
-that moved most (the weakest point of the anchor).
+The paper follows one anchored module with image correlation while the front
+pushes forward. Here the same quantity comes from body_state, over every
+*holding interval*: a run of gait_state samples in which the set of anchored
+modules stays the same and lies entirely in the rear half of the body (the
+concertina's "push" phase: the rear holds, the front moves). For each anchored
+module, its displacement along the pipe axis from where it was when the
+interval began; the tracked module is the one that moved most. Phases in which
+the front is anchored too (handover, pressing or releasing an anchor) are left
+out: there the gait deliberately turns anchor modules further into or away
+from the walls, which moves their centres by a few mm along the axis without
+any slip.
 
 Threshold (documented in docs/experiments.md): an anchor fails when an anchored
 module slides by more than 5 % of the linear protrusion l (2.5 mm for l = 50 mm).
@@ -26,7 +32,6 @@ import numpy as np
 from snake_analysis.recording import Recording, RecordingError
 
 THRESHOLD_FRACTION = 0.05  # of gait.linear_protrusion
-MIN_INTERVAL_S = 0.0
 
 
 def default_threshold(linear_protrusion: float) -> float:
@@ -62,17 +67,24 @@ class StabilityResult:
         }
 
 
-def anchor_intervals(t: np.ndarray, anchored: np.ndarray) -> list[tuple[int, float, float]]:
-    """(module, t0, t1) for every run of consecutive samples with the module anchored."""
+def holding_intervals(
+    t: np.ndarray, anchored: np.ndarray, allowed: set[int] | None = None
+) -> list[tuple[tuple[int, ...], float, float]]:
+    """(anchored modules, t0, t1) of every run of samples with one unchanged anchored set.
+
+    Modules are 1-based; with `allowed`, only sets within it count.
+    """
     anchored = np.asarray(anchored, dtype=bool)
     out = []
-    for m in range(anchored.shape[1]):
-        flags = np.concatenate([[False], anchored[:, m], [False]])
-        edges = np.flatnonzero(np.diff(flags.astype(np.int8)))
-        for start, stop in zip(edges[::2], edges[1::2], strict=True):
-            t0, t1 = float(t[start]), float(t[stop - 1])
-            if t1 - t0 >= MIN_INTERVAL_S:
-                out.append((m + 1, t0, t1))
+    start = 0
+    n = anchored.shape[0]
+    for i in range(1, n + 1):
+        if i < n and np.array_equal(anchored[i], anchored[start]):
+            continue
+        modules = tuple(int(m) + 1 for m in np.flatnonzero(anchored[start]))
+        if modules and (allowed is None or set(modules) <= allowed) and i - 1 > start:
+            out.append((modules, float(t[start]), float(t[i - 1])))
+        start = i
     return out
 
 
@@ -91,14 +103,13 @@ def traces(rec: Recording, modules: set[int] | None = None) -> list[AnchorTrace]
     if body.positions.shape[1] < gait.anchored.shape[1]:
         raise RecordingError("body_state has fewer modules than gait_state")
     out = []
-    for module, t0, t1 in anchor_intervals(gait.t, gait.anchored):
-        if modules is not None and module not in modules:
-            continue
+    for group, t0, t1 in holding_intervals(gait.t, gait.anchored, modules):
         inside = (body.t >= t0) & (body.t <= t1)
         if inside.sum() < 2:
             continue
-        x = body.positions[inside, module - 1, 0]
-        out.append(AnchorTrace(module, body.t[inside] - t0, x - x[0]))
+        for module in group:
+            x = body.positions[inside, module - 1, 0]
+            out.append(AnchorTrace(module, body.t[inside] - t0, x - x[0]))
     return out
 
 
