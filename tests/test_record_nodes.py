@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import signal
 import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -268,6 +269,7 @@ def test_services_pause_resume_split_stop_start(graph, tmp_path):
 
     assert seqs(bag) == list(range(10)) + list(range(20, 40))
     assert [f.message_count for f in read_metadata(bag).files] == [20, 10]
+    assert len(rosbags_decode(bag)["/svc/joint_states"]) == 30  # both files of the split bag
     assert seqs(tmp_path / "svc_2") == list(range(40, 50))
     assert len(rosbags_decode(tmp_path / "svc_2")["/svc/joint_states"]) == 10
 
@@ -425,3 +427,62 @@ def test_bad_output_and_bad_parameters_exit_with_a_clear_error(graph, tmp_path):
     graph.processes.remove(player)
     assert player.popen.returncode == 1 and "Traceback" not in player.output()
     assert "absent" in player.output()
+
+
+@pytest.mark.parametrize("compression", ["none", "zstd"])
+def test_split_bags_of_the_recorder_are_read_by_rosbags(graph, tmp_path, compression):
+    bag = tmp_path / "split"
+    pub = graph.node.create_publisher(JointState, "/snake/joint_states", RELIABLE)
+    recorder = start_recorder(
+        graph, bag, ["/snake/joint_states"],
+        **{"recorder.compression": compression, "recorder.max_bag_size": 4096,
+           "recorder.chunk_size": 1024},
+    )  # fmt: skip
+    wait_subscribed(recorder, ["/snake/joint_states"])
+    wait_until(lambda: pub.get_subscription_count() >= 1, 10, "the recorder's subscription")
+    sent = [JointState(name=["rev_1", "lin_1"], position=[0.01 * i, 0.0]) for i in range(300)]
+    for msg in sent:
+        pub.publish(msg)
+    status_values(graph, lambda v: v.get("messages") == "300")
+    assert recorder.stop() == 0
+    meta = read_metadata(bag)
+    assert len(meta.files) >= 3 and sum(f.message_count for f in meta.files) == 300
+    decoded = rosbags_decode(bag)["/snake/joint_states"]
+    assert [list(m.position) for m in decoded] == [list(m.position) for m in sent]
+
+
+FULL_DISK = (
+    "import os, resource, signal, sys\n"
+    "signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # kept across exec: write() gets EFBIG\n"
+    "resource.setrlimit(resource.RLIMIT_FSIZE, (40000, 40000))\n"
+    "os.execvp('recorder', ['recorder', *sys.argv[1:]])\n"
+)
+
+
+def test_a_full_disk_while_recording_is_reported_and_earlier_files_stay_readable(graph, tmp_path):
+    # The file size limit of the process stands in for a full disk (same failing write()).
+    bag = tmp_path / "full"
+    pub = graph.node.create_publisher(JointState, "/snake/joint_states", RELIABLE)
+    args = ["--ros-args", "-p", f"recorder.output:={bag}",
+            "-p", "recorder.topics:=[/snake/joint_states]", "-p", "recorder.compression:=none",
+            "-p", "recorder.max_bag_size:=8000", "-p", "recorder.diagnostics_period_s:=0.2"]  # fmt: skip
+    recorder = graph.start(sys.executable, "-c", FULL_DISK, *args, ros=False)
+    recorder.wait_for_output("subscribed to /snake/joint_states", timeout=20)
+    wait_until(lambda: pub.get_subscription_count() >= 1, 10, "the recorder's subscription")
+    big = JointState(name=[f"j{i}" for i in range(100)], position=[1.0] * 100)
+    with Stream(lambda _i: pub.publish(big), rate_hz=200.0):
+        msg = graph.wait_for_message(
+            "/diagnostics", DiagnosticArray,
+            lambda m: any(s.level == DiagnosticStatus.ERROR for s in m.status), timeout=30,
+        )  # fmt: skip
+    (status,) = msg.status
+    assert "File too large" in status.message
+    recorder.expected_exit = 1
+    assert recorder.stop() == 1
+    assert "recording stopped: writing" in recorder.output()
+    assert "Traceback" not in recorder.output()
+    files = sorted(bag.glob("full_*.mcap"), key=lambda p: int(p.stem.split("_")[1]))
+    assert len(files) >= 2
+    for path in files[:-1]:  # closed by a split before the error: complete as they are
+        with AnyReader([path]) as reader:
+            assert sum(1 for _ in reader.messages()) > 0
