@@ -263,7 +263,9 @@ def test_quantize_within_never_leaves_the_limits(value, limit):
             p.quantize_within(value, p.ANGLE, -limit, limit, "q")
         return
     count = p.quantize_within(value, p.ANGLE, -limit, limit, "q")
-    assert -limit <= count * p.ANGLE <= limit
+    # Inside the limits in counts (what the firmware compares) and up to float rounding in SI.
+    assert abs(count) <= math.floor(limit / p.ANGLE + 1e-9)
+    assert -limit - 1e-15 <= count * p.ANGLE <= limit + 1e-15
     assert abs(count * p.ANGLE - value) <= p.ANGLE
 
 

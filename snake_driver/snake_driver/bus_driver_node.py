@@ -17,7 +17,7 @@ import time
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.lifecycle import Node as LifecycleNode
 from rclpy.lifecycle import State, TransitionCallbackReturn
 from rclpy.signals import SignalHandlerOptions
@@ -57,9 +57,9 @@ class BusDriverNode(LifecycleNode):
         self._cycles = 0
         self._overruns = 0
         self._diag_mark = (time.monotonic(), 0)
-        self.create_service(Trigger, "estop", self._on_estop)
-        self.create_service(Trigger, "reset_estop", self._on_reset_estop)
-        self.create_service(Trigger, "clear_errors", self._on_clear_errors)
+        self.create_service(Trigger, "~/estop", self._on_estop)
+        self.create_service(Trigger, "~/reset_estop", self._on_reset_estop)
+        self.create_service(Trigger, "~/clear_errors", self._on_clear_errors)
         self._autostart_timer = None
         if self.params["driver.autostart"]:
             self._autostart_timer = self.create_timer(1.0, self._autostart)
@@ -365,7 +365,11 @@ def main(args=None) -> int:
     node = None
     try:
         node = BusDriverNode()
-        rclpy.spin(node)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while True:
+            # A bounded wait: Python only sees the SIGINT flag between waits.
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass  # Ctrl-C: the finally below stops the bus and releases the port
     finally:

@@ -109,9 +109,11 @@ class ModuleFirmware:
     # --- instructions ---------------------------------------------------------
     def apply_setpoint(self, sp: p.Setpoint, now: float) -> int:
         lim = self.limits
-        within = (
-            abs(sp.revolute) <= lim.revolute_limit + 1e-12
-            and -1e-12 <= sp.linear <= lim.linear_stroke + 1e-12
+        # The firmware holds its limits as counts of the wire units, computed at boot.
+        within = abs(round(sp.revolute / p.ANGLE)) <= math.floor(
+            lim.revolute_limit / p.ANGLE + 1e-9
+        ) and 0 <= round(sp.linear / p.POSITION) <= math.floor(
+            lim.linear_stroke / p.POSITION + 1e-9
         )
         if not within:
             # Defence in depth: the driver never sends this; the module refuses it anyway.
