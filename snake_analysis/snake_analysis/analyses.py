@@ -40,12 +40,29 @@ def _param(rec: Recording, name: str, fallback=None):
     return value
 
 
+def _same(a, b) -> bool:
+    both_nan = isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b)
+    return both_nan or a == b
+
+
+def common_parameters(recordings: Sequence[Recording]) -> dict:
+    """The parameters every run shares (what differs is in the per-run entries)."""
+    if not recordings:
+        return {}
+    first = recordings[0].parameters
+    return {
+        k: v
+        for k, v in first.items()
+        if all(k in r.parameters and _same(r.parameters[k], v) for r in recordings[1:])
+    }
+
+
 def _base(kind: str, recordings: Sequence[Recording]) -> dict:
     return {
         "schema_version": SCHEMA_VERSION,
         "experiment": kind,
         "bags": [r.name for r in recordings],
-        "parameters": dict(recordings[0].parameters) if recordings else {},
+        "parameters": common_parameters(recordings),
     }
 
 

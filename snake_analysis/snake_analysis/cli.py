@@ -110,6 +110,31 @@ def _locomote_drive(pattern: str, cycles: int, label: str, progress: Progress, t
     return drive
 
 
+def _stability_drive(label: str, progress: Progress, timeout: float):
+    """One concertina cycle, cancelled once the rear's holding interval is over."""
+
+    def drive(client, abort, check):
+        seen = {"holding": False}
+
+        def holding_over() -> bool:
+            g = client.latest_gait()
+            if g is None or not g.anchored:
+                return False
+            n = len(g.anchored)
+            anchored = [i for i, a in enumerate(g.anchored) if a]
+            rear_alone = bool(anchored) and min(anchored) >= n // 2
+            if rear_alone:
+                seen["holding"] = True
+                progress.status(label, f"rear anchored, front pushing (phase {g.phase})")
+                return False
+            return seen["holding"]
+
+        client.locomote("concertina", 1, timeout, abort, None, check, holding_over)
+        progress.status(label, "push done")
+
+    return drive
+
+
 def _friction_drive(profile, names, label, progress, timeout):
     def drive(client, abort, check):
         progress.status(label, f"head linear joint: {len(profile.segments)} segments, "
@@ -127,8 +152,8 @@ def build_runs(args, params: dict, progress: Progress) -> list[RunSpec]:
         cycles = args.cycles or 3
         p = experiment_params(params, {})
         pattern = p.get("gait.pattern", "concertina")
-        return [RunSpec("bag", p, _locomote_drive(pattern, cycles, "locomotion", progress,
-                                                  timeout))]  # fmt: skip
+        drive = _locomote_drive(pattern, cycles, "locomotion", progress, timeout)
+        return [RunSpec("bag", p, drive, label="locomotion")]
     if kind == "rectilinear":
         cycles = args.cycles or 3
         runs = []
@@ -151,7 +176,8 @@ def build_runs(args, params: dict, progress: Progress) -> list[RunSpec]:
         # The runner commands the joints itself: gait_planner runs (its gait_state is
         # recorded) but its command stream goes to a topic nobody follows.
         drive = _friction_drive(profile, names, "friction", progress, timeout)
-        return [RunSpec("bag", p, drive, gait_remaps=("joint_commands:=gait_joint_commands",))]
+        remap = ("joint_commands:=gait_joint_commands",)
+        return [RunSpec("bag", p, drive, gait_remaps=remap, label="friction")]
     if kind == "stability":
         conds = experiments.stability_conditions(args.curves, args.slopes, args.pipes,
                                                  args.voltages)  # fmt: skip
@@ -160,9 +186,8 @@ def build_runs(args, params: dict, progress: Progress) -> list[RunSpec]:
         runs = []
         for c in conds:
             p = experiment_params(params, c.params())
-            runs.append(RunSpec(c.name, p, _locomote_drive("concertina", 1, c.name, progress,
-                                                           timeout),
-                                condition=c.to_dict()))  # fmt: skip
+            drive = _stability_drive(c.name, progress, timeout)
+            runs.append(RunSpec(c.name, p, drive, condition=c.to_dict()))
         return runs
     raise UsageError(f"unknown experiment {kind}")
 

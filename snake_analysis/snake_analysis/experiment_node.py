@@ -33,6 +33,10 @@ class Aborted(Exception):
     """The run was asked to stop (Ctrl-C or another condition failed)."""
 
 
+class _Stopped(Exception):
+    """stop_when said the experiment has what it needs."""
+
+
 class ExperimentClient:
     def __init__(self, domain_id: int, namespace: str = "/snake", name: str = "snake_experiment"):
         self.context = Context()
@@ -89,8 +93,13 @@ class ExperimentClient:
         abort: threading.Event,
         on_feedback: Callable[[object], None] | None = None,
         check: Callable[[], None] | None = None,
+        stop_when: Callable[[], bool] | None = None,
     ):
-        """Run cycles through the action; returns its result. Cancels on abort."""
+        """Run cycles through the action; returns its result. Cancels on abort.
+
+        With stop_when, the goal is cancelled as soon as it returns True (then the
+        result is None): an experiment that needs only part of a cycle.
+        """
         if not self.action.wait_for_server(timeout_sec=30.0):
             raise ProcessError("the /snake/locomote action server did not appear within 30 s")
         goal = Locomote.Goal(pattern=pattern, cycles=cycles)
@@ -105,26 +114,33 @@ class ExperimentClient:
             raise ProcessError("gait_planner rejected the locomote goal")
         result_future = handle.get_result_async()
         try:
-            result = self._wait(result_future, timeout, f"{cycles} gait cycles", abort, check)
-        except BaseException:
-            cancel = handle.cancel_goal_async()
+            result = self._wait(
+                result_future, timeout, f"{cycles} gait cycles", abort, check, stop_when
+            )
+        except BaseException as exc:
+            handle.cancel_goal_async()
             deadline = time.monotonic() + 5.0
-            while not cancel.done() and time.monotonic() < deadline:
+            while not result_future.done() and time.monotonic() < deadline:
                 time.sleep(0.02)
+            if isinstance(exc, _Stopped):
+                return None
             raise
+
         if result.status != GoalStatus.STATUS_SUCCEEDED or not result.result.success:
             raise ProcessError(
                 f"locomote did not succeed: {result.result.message or result.status}"
             )
         return result.result
 
-    def _wait(self, future, timeout, what, abort: threading.Event, check=None):
+    def _wait(self, future, timeout, what, abort: threading.Event, check=None, stop_when=None):
         deadline = time.monotonic() + timeout
         while not future.done():
             if abort.is_set():
                 raise Aborted(what)
             if check is not None:
                 check()
+            if stop_when is not None and stop_when():
+                raise _Stopped(what)
             if time.monotonic() > deadline:
                 raise ProcessError(f"timed out after {timeout:.0f} s waiting for {what}")
             time.sleep(0.02)

@@ -99,7 +99,7 @@ def _mark_phases(ax, gait: GaitSeries | None, label=True):
 def joint_time_courses(rec: Recording, path: Path) -> Path:
     """Revolute and linear joints against time, phases shaded."""
     joints: JointSeries | None = rec.joint_states or rec.joint_commands
-    fig, axes = _figure(7.0, 5.0, rows=2, sharex=True)
+    fig, axes = _figure(8.0, 5.4, rows=2, sharex=True)
     ax_rev, ax_lin = axes[0, 0], axes[1, 0]
     if joints is not None:
         t = joints.t
@@ -116,8 +116,11 @@ def joint_time_courses(rec: Recording, path: Path) -> Path:
     ax_lin.set_ylabel("linear joint [mm]")
     ax_lin.set_xlabel("time [s]")
     ax_rev.set_title(f"Joint time courses ({src}), phases shaded")
-    ax_rev.legend(ncol=4, loc="upper right", fontsize=7)
-    ax_lin.legend(ncol=5, loc="upper right", fontsize=7)
+    spans = _phase_spans(rec.gait) if rec.gait is not None else []
+    if spans:
+        ax_lin.set_xlim(spans[0][0] - 0.5, spans[-1][1] + 0.5)
+    for ax in (ax_rev, ax_lin):
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False)
     return _save(fig, path)
 
 

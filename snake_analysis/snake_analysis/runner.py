@@ -19,6 +19,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from snake_common.params import resolve
+
 from snake_analysis.processes import NodeProcess, ProcessError, ros_args, wait_for
 
 NAMESPACE = "/snake"
@@ -35,11 +37,12 @@ STARTUP_TIMEOUT_S = 60.0
 
 @dataclass
 class RunSpec:
-    name: str  # bag directory name and progress label
+    name: str  # bag directory name
     params: dict[str, Any]  # DESIGN.md parameters for every node
     drive: Callable[[Any, threading.Event, Callable[[], None]], None]
     condition: dict[str, Any] = field(default_factory=dict)
     gait_remaps: tuple[str, ...] = ()  # ros remap rules for gait_planner only
+    label: str = ""  # progress label (default: name)
 
 
 class Progress:
@@ -102,6 +105,7 @@ def run_graph(
     }
     procs: dict[str, NodeProcess] = {}
     client = None
+    label = spec.label or spec.name
     try:
         procs["recorder"] = NodeProcess(
             "recorder", ros_args(recorder_params, NAMESPACE), env, logs / "recorder.log"
@@ -127,14 +131,14 @@ def run_graph(
             for p in alive:
                 p.check_alive()
 
-        progress.status(spec.name, "starting nodes")
+        progress.status(label, "starting nodes")
         wait_for(
             lambda: not client.recorder_subscribed(REQUIRED),
             STARTUP_TIMEOUT_S,
             "the recorder to subscribe to " + ", ".join(REQUIRED),
             alive,
         )
-        progress.status(spec.name, "graph up, recording")
+        progress.status(label, "graph up, recording")
         spec.drive(client, abort, check)
         _settle(client, alive)
     finally:
@@ -151,7 +155,8 @@ def run_graph(
         raise ProcessError(f"{spec.name}: nodes did not stop cleanly ({detail})")
     if not (bag / "metadata.yaml").exists():
         raise ProcessError(f"{spec.name}: the recorder left no bag at {bag}")
-    store_parameters(bag, spec.params, spec.condition or None)
+    # The full parameter set of the run (defaults included), not only what was set.
+    store_parameters(bag, resolve(spec.params), spec.condition or None)
     return bag
 
 
