@@ -486,3 +486,57 @@ def test_a_full_disk_while_recording_is_reported_and_earlier_files_stay_readable
     for path in files[:-1]:  # closed by a split before the error: complete as they are
         with AnyReader([path]) as reader:
             assert sum(1 for _ in reader.messages()) > 0
+
+
+def test_messages_the_recorder_misses_are_counted_as_lost(graph, tmp_path):
+    # A subscription history of 1 cannot hold a burst: samples are overwritten before the
+    # callback takes them. The publisher's sequence numbers show how many.
+    bag = tmp_path / "lossy"
+    pub = graph.node.create_publisher(JointState, "/snake/joint_states", RELIABLE)
+    recorder = start_recorder(graph, bag, ["/snake/joint_states"], **{"recorder.queue_depth": 1})
+    wait_subscribed(recorder, ["/snake/joint_states"])
+    wait_until(lambda: pub.get_subscription_count() >= 1, 10, "the recorder's subscription")
+    pub.publish(JointState(name=["first"]))  # sequence 1, received before the burst
+    status_values(graph, lambda v: v.get("messages") == "1")
+    burst = 3000
+    for i in range(burst):
+        pub.publish(JointState(name=["seq"], position=[float(i)]))
+    # Reliable: the last sample always arrives, so received + lost reaches all of them.
+    values = status_values(
+        graph, lambda v: int(v.get("messages", 0)) + int(v.get("lost", 0)) == burst + 1
+    )
+    assert values["state"] == "recording" and int(values["lost"]) > 0
+    assert recorder.stop() == 0
+    from mcap.reader import make_reader
+
+    with open(bag / "lossy_0.mcap", "rb") as f:
+        sequences = [m.sequence for _, _, m in make_reader(f).iter_messages()]
+    assert sequences[0] == 1 and sequences[-1] == burst + 1
+    assert burst + 1 - len(sequences) == int(values["lost"])
+
+
+def test_with_sim_time_log_time_is_the_graph_clock(graph, tmp_path):
+    bag = tmp_path / "sim"
+    clock_pub = graph.node.create_publisher(Clock, "/clock", 10)
+    pub = graph.node.create_publisher(JointState, "/snake/joint_states", RELIABLE)
+    sim_start = 1_000_000_000_000  # 1000 s of sim time, far from the wall clock
+
+    def tick(i):
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(sim_start + i * 10_000_000, 10**9)
+        clock_pub.publish(msg)
+
+    with Stream(tick, rate_hz=100.0):
+        recorder = start_recorder(graph, bag, ["/snake/joint_states"], use_sim_time=True)
+        wait_subscribed(recorder, ["/snake/joint_states"])
+        wait_until(lambda: pub.get_subscription_count() >= 1, 10, "the recorder's subscription")
+        graph.wait_for_message(  # the recorder's status is stamped with sim time: it has /clock
+            "/diagnostics", DiagnosticArray, lambda m: m.header.stamp.sec >= sim_start // 10**9
+        )
+        for i in range(20):
+            pub.publish(JointState(name=["seq"], position=[float(i)]))
+        status_values(graph, lambda v: v.get("messages") == "20")
+    assert recorder.stop() == 0
+    times = [m.log_time_ns for m in read_messages(bag)]
+    assert len(times) == 20
+    assert all(sim_start < t < sim_start + 600 * 10**9 for t in times)

@@ -159,3 +159,27 @@ def test_hidden_topics_only_when_named_or_asked_for():
 def test_bad_selections_are_refused(kwargs, match):
     with pytest.raises(BagConfigError, match=match):
         TopicSelection(**kwargs)
+
+
+@given(st.lists(st.integers(1, 10_000), min_size=1, max_size=200, unique=True))
+def test_sequence_gaps_count_the_numbers_never_seen(numbers):
+    from snake_record.loss import SequenceGaps
+
+    received = sorted(numbers)
+    gaps = SequenceGaps()
+    for n in received:
+        gaps.observe(n)
+    assert gaps.lost == (received[-1] - received[0] + 1) - len(received)
+
+
+def test_sequence_gaps_restart_with_a_new_publisher():
+    from snake_record.loss import SequenceGaps
+
+    gaps = SequenceGaps()
+    for n in (1, 2, 5):
+        gaps.observe(n)
+    assert gaps.lost == 2
+    assert gaps.observe(1) == 0  # numbers went back: another writer, counting starts again
+    assert gaps.observe(3) == 1 and gaps.lost == 3
+    gaps.restart()
+    assert gaps.observe(10) == 0 and gaps.lost == 3

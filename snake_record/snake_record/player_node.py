@@ -112,8 +112,13 @@ class PlayerNode(Node):
             if qos.durability != "transient_local":
                 qos = replace(qos, depth=self.params["player.queue_depth"])
             target = self.remaps.get(info.name, info.name)
+            try:
+                msg_type = message_class(info.type)
+            except BagError as exc:
+                self.log().warning(f"not playing {info.name}: {exc}")
+                continue
             self.publishers_by_topic[info.name] = self.create_publisher(
-                message_class(info.type), target, qos_to_rclpy(qos)
+                msg_type, target, qos_to_rclpy(qos)
             )
             self.log().info(
                 f"will play {info.name}"

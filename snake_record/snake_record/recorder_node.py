@@ -34,6 +34,7 @@ from snake_record.conversions import (
     type_hash_string,
 )
 from snake_record.errors import BagError, BagWriteError
+from snake_record.loss import SequenceGaps
 from snake_record.qos import adapt_request_to_offers
 from snake_record.schema import DefinitionSource
 from snake_record.selection import TopicSelection
@@ -148,6 +149,10 @@ class RecorderNode(Node):
         self._lost: dict[str, int] = {}
         self._skipped: set[str] = set()
         self._not_recorded = 0
+        self._gaps: dict[str, SequenceGaps] = {}
+        self._write_lost: dict[str, int] = {}
+        self._publisher_counts: dict[str, int] = {}
+        self._requests: dict[str, object] = {}
 
         self._diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         for action in ("start", "stop", "pause", "resume", "split"):
@@ -213,7 +218,10 @@ class RecorderNode(Node):
     # -- topics ------------------------------------------------------------------------------
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
-            if topic in self._subs or topic in self._skipped or not self.selection.wants(topic):
+            if topic in self._subs:
+                self._check_publishers(topic)
+                continue
+            if topic in self._skipped or not self.selection.wants(topic):
                 continue
             if len(types) != 1:
                 self.log().warning(f"not recording {topic}: several types {types}")
@@ -238,6 +246,10 @@ class RecorderNode(Node):
         self._topic_meta[topic] = (type_name, definition, offers, min(hashes, default=""))
         self._types[topic] = type_name
         self._lost[topic] = 0
+        self._gaps[topic] = SequenceGaps()
+        self._write_lost[topic] = 0
+        self._publisher_counts[topic] = len(publishers)
+        self._requests[topic] = request
         events = SubscriptionEventCallbacks(
             message_lost=functools.partial(self._on_lost, topic),
         )
@@ -254,6 +266,26 @@ class RecorderNode(Node):
             f"subscribed to {topic} [{type_name}] {request.reliability}/{request.durability}"
         )
 
+    def _check_publishers(self, topic: str) -> None:
+        """On a change of publishers: restart gap counting, warn about incompatible QoS."""
+        count = self.count_publishers(topic)
+        if count == self._publisher_counts[topic]:
+            return
+        self._publisher_counts[topic] = count
+        self._gaps[topic].restart()
+        request = self._requests[topic]
+        for info in self.get_publishers_info_by_topic(topic):
+            offer = qos_from_rclpy(info.qos_profile)
+            if (request.reliability == "reliable" and offer.reliability == "best_effort") or (
+                request.durability == "transient_local" and offer.durability == "volatile"
+            ):
+                self.log().warning(
+                    f"publisher {info.node_namespace}/{info.node_name} on {topic} offers "
+                    f"{offer.reliability}/{offer.durability}, incompatible with the recording "
+                    f"subscription ({request.reliability}/{request.durability}): "
+                    "its messages are not recorded"
+                )
+
     def _add_to_bag(self, topic: str) -> None:
         if self.writer is None:
             return
@@ -264,6 +296,9 @@ class RecorderNode(Node):
             self._fail(exc)
 
     def _on_message(self, topic: str, data: bytes, info: dict) -> None:
+        sequence = info.get("publication_sequence_number") or 0
+        if self._publisher_counts[topic] == 1 and sequence:
+            self._gaps[topic].observe(sequence)
         if self.state != RECORDING:
             self._not_recorded += 1  # paused or stopped: received on purpose, not lost
             return
@@ -277,15 +312,19 @@ class RecorderNode(Node):
                 data,
                 log_time,
                 info.get("source_timestamp", 0),
-                info.get("publication_sequence_number", 0) & 0xFFFFFFFF,
+                sequence & 0xFFFFFFFF,
             )
         except BagWriteError as exc:
-            self._lost[topic] += 1
+            self._write_lost[topic] += 1
             self._fail(exc)
 
     def _on_lost(self, topic: str, event) -> None:
         self._lost[topic] += int(event.total_count_change)
         self.log().warning(f"{event.total_count_change} message(s) lost on {topic}")
+
+    def _topic_lost(self, topic: str) -> int:
+        # Sequence gaps and the middleware's lost events may see the same loss: take the larger.
+        return max(self._lost[topic], self._gaps[topic].lost) + self._write_lost[topic]
 
     # -- timers ------------------------------------------------------------------------------
     def _flush(self) -> None:
@@ -303,13 +342,14 @@ class RecorderNode(Node):
         stats = writer.stats if writer is not None else {}
         values["messages"] = sum(s.messages for s in stats.values())
         values["bytes"] = sum(s.bytes for s in stats.values())
-        values["lost"] = sum(self._lost.values())
+        lost = {t: self._topic_lost(t) for t in self._subs}
+        values["lost"] = sum(lost.values())
         values["not recorded (paused or stopped)"] = self._not_recorded
         for topic in sorted(self._subs):
             s = stats.get(topic)
             values[f"{topic} messages"] = s.messages if s else 0
             values[f"{topic} bytes"] = s.bytes if s else 0
-            values[f"{topic} lost"] = self._lost.get(topic, 0)
+            values[f"{topic} lost"] = lost[topic]
         level, message = "ok", self.state
         if self.state == FAILED:
             level, message = "error", f"failed: {self.failure}"
