@@ -9,7 +9,6 @@ is out and acknowledged.
 
 from __future__ import annotations
 
-import sys
 import threading
 import time
 from dataclasses import replace
@@ -17,17 +16,16 @@ from dataclasses import replace
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.duration import Duration
-from rclpy.exceptions import NameValidationException, ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from snake_common.params import ParameterError, ParamSpec
+from snake_common.params import ParamSpec
 from snake_common.ros_params import declare
 from std_srvs.srv import Trigger
 
 from snake_record.bag import bag_metadata, iter_messages
 from snake_record.conversions import declare_string_arrays, message_class, qos_to_rclpy
 from snake_record.errors import BagConfigError, BagError
+from snake_record.node_support import logger, run_node
 from snake_record.playback import PlaybackClock, parse_remaps
 from snake_record.qos import adapt_offer_to_recorded_offers
 from snake_record.selection import TopicSelection
@@ -150,8 +148,14 @@ class PlayerNode(Node):
         self._thread.start()
 
     def log(self):
-        """The node's logger, or a console-only one once the context is shut down (Ctrl-C)."""
-        return self.get_logger() if self.context.ok() else rclpy.logging.get_logger("snake_record")
+        return logger(self)
+
+    def spin_until_done(self) -> None:
+        """Serve services and /clock until the playback thread is done (or Ctrl-C)."""
+        while rclpy.ok(context=self.context) and not self.done:
+            rclpy.spin_once(self, timeout_sec=0.05)
+        if self.error is not None:
+            raise self.error
 
     # -- playback thread ---------------------------------------------------------------------
     def _run(self) -> None:
@@ -262,34 +266,17 @@ class PlayerNode(Node):
         response.success, response.message = True, "published the next message"
         return response
 
-    def stop(self) -> None:
+    def finish(self) -> int:
+        """Stop the playback thread; the exit code (always 0: errors surface as exceptions)."""
         with self._cond:
             self._stop = True
             self._cond.notify_all()
         self._thread.join(timeout=ACK_TIMEOUT_S + 1.0)
+        return 0
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = PlayerNode()
-        while rclpy.ok() and not node.done:
-            rclpy.spin_once(node, timeout_sec=0.05)
-        if node.error is not None:
-            raise node.error
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (BagError, ParameterError, ParameterException, NameValidationException) as exc:
-        print(f"{NAME}: error: {exc}", file=sys.stderr, flush=True)
-        code = 1
-    finally:
-        if node is not None:
-            node.stop()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    sys.exit(code)
+    run_node(NAME, PlayerNode, args)
 
 
 if __name__ == "__main__":

@@ -9,7 +9,6 @@ Everything runs in the executor's one thread, so the bag writer needs no locking
 from __future__ import annotations
 
 import functools
-import sys
 import time
 from datetime import datetime
 from pathlib import Path
@@ -17,10 +16,8 @@ from pathlib import Path
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.exceptions import NameValidationException, ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from snake_common.params import ParameterError, ParamSpec
+from snake_common.params import ParamSpec
 from snake_common.ros_params import declare
 from std_srvs.srv import Trigger
 
@@ -35,6 +32,7 @@ from snake_record.conversions import (
 )
 from snake_record.errors import BagError, BagWriteError
 from snake_record.loss import SequenceGaps
+from snake_record.node_support import logger, run_node
 from snake_record.qos import adapt_request_to_offers
 from snake_record.schema import DefinitionSource
 from snake_record.selection import TopicSelection
@@ -164,8 +162,10 @@ class RecorderNode(Node):
         self.create_timer(self.params["recorder.diagnostics_period_s"], self._publish_status)
 
     def log(self):
-        """The node's logger, or a console-only one once the context is shut down (Ctrl-C)."""
-        return self.get_logger() if self.context.ok() else rclpy.logging.get_logger("snake_record")
+        return logger(self)
+
+    def spin_until_done(self) -> None:
+        rclpy.spin(self)
 
     # -- bag lifecycle -----------------------------------------------------------------------
     def _next_bag_dir(self) -> Path:
@@ -422,23 +422,7 @@ class RecorderNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = RecorderNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (BagError, ParameterError, ParameterException, NameValidationException) as exc:
-        print(f"{NAME}: error: {exc}", file=sys.stderr, flush=True)
-        code = 1
-    finally:
-        if node is not None:
-            code = node.finish() or code
-            node.destroy_node()
-        rclpy.try_shutdown()
-    sys.exit(code)
+    run_node(NAME, RecorderNode, args)
 
 
 if __name__ == "__main__":
