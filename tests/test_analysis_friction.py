@@ -10,7 +10,7 @@ from scipy import stats
 
 from snake_analysis import friction as fr
 
-G = 9.81
+G = 9.80665
 F_N = 0.271 * G  # one module's weight on a level floor
 # Truths in the range of the paper's surfaces (mu ~ 0.1-0.6, linear speeds up to 13 mm/s).
 TRUTH = {

@@ -17,7 +17,7 @@ from snake_analysis import locomotion, plots, stability
 from snake_analysis.recording import Recording, RecordingError
 from snake_analysis.results import SCHEMA_VERSION
 
-G = 9.81
+G = 9.80665  # standard gravity, m/s^2
 KINDS = ("locomotion", "friction", "rectilinear", "stability")
 # Firgelli L12 (100:1, 6 V class): 42 N at the stall current of 0.46 A; the
 # current-to-force estimate of the real robot (docs/experiments.md).

@@ -167,7 +167,9 @@ def build_runs(args, params: dict, progress: Progress) -> list[RunSpec]:
                                 condition={"surface": surface}))  # fmt: skip
         return runs
     if kind == "friction":
-        p = experiment_params(params, {"robot.module_count": experiments.FRICTION_MODULES})
+        # gait_planner idles here; rectilinear is the pattern that fits four modules.
+        fixed = {"robot.module_count": experiments.FRICTION_MODULES, "gait.pattern": "rectilinear"}
+        p = experiment_params(params, fixed)
         values = resolve(p)
         profile = experiments.FrictionProfile.build(
             [s * 1e-3 for s in args.speeds], values["robot.linear_stroke"]
