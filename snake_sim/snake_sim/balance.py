@@ -26,7 +26,7 @@ import numpy as np
 
 from snake_sim.friction import FrictionLaw
 
-TOL_X = 1e-11  # m: contacts whose displacements differ by less move as one
+TOL_X = 1e-9  # m per step: contacts whose displacements differ by less move as one
 RUNAWAY_SPEED = 0.5  # m/s: cap when no force balance exists (falling robot)
 
 
@@ -52,53 +52,76 @@ def solve_balance(
     cap_back = cap * law.backward_scale
     mu0 = law.sliding_coefficient(np.zeros(1))[0] * normal  # sliding at 0+
 
-    def sliding_sum(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        disp = u[None, :] + x[:, None]
-        at_rest = np.abs(disp) <= TOL_X
-        f = law.force(np.where(at_rest, 0.0, disp / dt), normal[None, :])
-        return f.sum(axis=1) + external, at_rest
+    # Contacts whose breakpoints -u_e lie within TOL_X of a neighbour's form one
+    # group (a rigid part of the body): at its breakpoint all of it is at rest.
+    order = np.argsort(-u)
+    sorted_b = -u[order]
+    group_sorted = np.concatenate(([0], np.cumsum(np.diff(sorted_b) > TOL_X)))
+    group = np.empty_like(group_sorted)
+    group[order] = group_sorted
+    points = np.array([sorted_b[group_sorted == k].mean() for k in range(group_sorted[-1] + 1)])
+    rest = group[None, :] == np.arange(points.size)[:, None]
 
-    candidates: list[float] = []
-    points = np.unique(-u)
-    points = points[np.concatenate(([True], np.diff(points) > TOL_X))]
-    base, rest = sliding_sum(points)
+    def sliding_sum(x: np.ndarray, at_rest: np.ndarray | None = None) -> np.ndarray:
+        disp = u[None, :] + x[:, None]
+        if at_rest is None:
+            at_rest = np.abs(disp) <= TOL_X
+        f = law.force(np.where(at_rest, 0.0, disp / dt), normal[None, :])
+        return f.sum(axis=1) + external
+
+    # (shift, index of the group that sticks there or -1)
+    candidates: list[tuple[float, int]] = []
+    base = sliding_sum(points, rest)
     lo = base - (rest * cap[None, :]).sum(axis=1)
     hi = base + (rest * cap_back[None, :]).sum(axis=1)
-    candidates += list(points[(lo <= 0.0) & (hi >= 0.0)])
+    candidates += [(float(points[k]), int(k)) for k in np.flatnonzero((lo <= 0.0) & (hi >= 0.0))]
     right = base - (rest * mu0[None, :]).sum(axis=1)  # g(b+)
     left = base + (rest * mu0[None, :] * law.backward_scale).sum(axis=1)  # g(b-)
-    g = lambda x: sliding_sum(np.array([x]))[0][0]  # noqa: E731
+    g = lambda x: sliding_sum(np.array([x]))[0]  # noqa: E731
+    # Coulomb and viscous terms make g linear between breakpoints: the secant is exact.
+    linear = law.model != "stribeck"
     for a, b, ga, gb in zip(points[:-1], points[1:], right[:-1], left[1:], strict=True):
         if ga * gb < 0:
-            candidates.append(_bisect(g, a + TOL_X, b - TOL_X, ga))
+            if linear:
+                candidates.append((float(a + (b - a) * ga / (ga - gb)), -1))
+            else:
+                candidates.append((_bisect(g, a + TOL_X, b - TOL_X, ga), -1))
     runaway = False
     for end, g_end, direction in ((points[0], left[0], -1.0), (points[-1], right[-1], 1.0)):
-        if g_end * direction > 0:  # the sum still pushes outward past the last breakpoint
+        if g_end * direction <= 0:  # no root beyond the last breakpoint on this side
+            continue
+        if linear:
+            far = end + direction * RUNAWAY_SPEED * dt
+            g_far = g(far)
+            root = end + (far - end) * g_end / (g_end - g_far) if g_far * direction <= 0 else None
+        else:
             far = _bracket(g, end, direction, dt)
-            if far is None:
-                if not candidates:
-                    runaway = True
-                    candidates.append(end + direction * RUNAWAY_SPEED * dt)
-            else:
-                a, b = sorted((end + direction * TOL_X, far))
-                candidates.append(_bisect(g, a, b, g(a)))
+            a, b = sorted((end + direction * TOL_X, far if far is not None else end))
+            root = _bisect(g, a, b, g(a)) if far is not None else None
+        if root is not None:
+            candidates.append((float(root), -1))
+        elif not candidates:
+            runaway = True
+            candidates.append((end + direction * RUNAWAY_SPEED * dt, -1))
     if not candidates:  # cannot happen for a law with g monotone outside; be safe
-        candidates.append(float(points[np.argmin(np.abs(base))]))
-    shift = min(candidates, key=lambda x: _dissipation(x, u, normal, law, dt))
-    return _forces(shift, u, normal, cap, cap_back, law, external, dt, runaway)
+        k = int(np.argmin(np.abs(base)))
+        candidates.append((float(points[k]), k))
+
+    def stuck_for(candidate):
+        x, k = candidate
+        return rest[k] if k >= 0 else np.abs(u + x) <= TOL_X
+
+    best = min(candidates, key=lambda c: _dissipation(c[0], stuck_for(c), u, normal, law, dt))
+    return _forces(best[0], stuck_for(best), u, normal, cap, cap_back, law, external, dt, runaway)
 
 
-def _dissipation(x, u, normal, law, dt) -> float:
-    disp = u + x
-    moving = np.abs(disp) > TOL_X
-    v = np.where(moving, disp / dt, 0.0)
+def _dissipation(x, stuck, u, normal, law, dt) -> float:
+    v = np.where(stuck, 0.0, (u + x) / dt)
     return float(np.sum(np.abs(law.force(v, normal) * v)))
 
 
-def _forces(shift, u, normal, cap, cap_back, law, external, dt, runaway) -> Balance:
-    disp = u + shift
-    stuck = np.abs(disp) <= TOL_X
-    velocity = np.where(stuck, 0.0, disp / dt)
+def _forces(shift, stuck, u, normal, cap, cap_back, law, external, dt, runaway) -> Balance:
+    velocity = np.where(stuck, 0.0, (u + shift) / dt)
     force = law.force(velocity, normal)
     need = -(force[~stuck].sum() + external)  # what the sticking contacts carry
     if stuck.any() and not runaway:
@@ -109,7 +132,7 @@ def _forces(shift, u, normal, cap, cap_back, law, external, dt, runaway) -> Bala
     return Balance(float(shift), velocity, force, stuck, runaway)
 
 
-def _bisect(g, a: float, b: float, ga: float, iterations: int = 80) -> float:
+def _bisect(g, a: float, b: float, ga: float, iterations: int = 60) -> float:
     for _ in range(iterations):
         mid = 0.5 * (a + b)
         gm = g(mid)

@@ -52,7 +52,7 @@ def solve_lateral(
     stiffness: float,
     tau_max: float,
     active: list[int] | None = None,
-    iterations: int = 3,
+    iterations: int = 2,
 ) -> Lateral:
     n_points = q.size + 2
     q = q.copy()
@@ -93,9 +93,12 @@ def _solve_equality(g, b, h_inv, dz_free, active):
         return dz_free.copy(), np.zeros(0)
     ga = g[active]
     m = (ga * h_inv) @ ga.T
-    m[np.diag_indices_from(m)] += 1e-12 * (np.trace(m) / len(active) + 1e-30)
+    m.flat[:: len(active) + 1] += 1e-12 * (np.trace(m) / len(active) + 1e-30)
     rhs = ga @ dz_free - b[active]
-    mu = np.linalg.lstsq(m, rhs, rcond=None)[0]
+    try:
+        mu = np.linalg.solve(m, rhs)
+    except np.linalg.LinAlgError:
+        mu = np.linalg.lstsq(m, rhs, rcond=None)[0]
     return dz_free - h_inv * (ga.T @ mu), mu
 
 
@@ -117,9 +120,16 @@ def _active_set(g, b, h_inv, dz_free, warm):
             continue
         viol = g @ dz - b
         viol[active] = -np.inf
-        worst = int(np.argmax(viol))
-        if viol[worst] > TOL_Y:
-            active = sorted([*active, worst])
+        if viol.max() > TOL_Y:
+            # Add every violated point at once (its more violated side).
+            taken = {c % n_points for c in active}
+            for c in np.argsort(-viol):
+                if viol[c] <= TOL_Y:
+                    break
+                if c % n_points not in taken:
+                    active.append(int(c))
+                    taken.add(c % n_points)
+            active.sort()
             continue
         break
     return active

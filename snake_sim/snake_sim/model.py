@@ -19,7 +19,7 @@ from snake_sim.settings import SIM
 
 GRAVITY = 9.80665
 ALL_SPECS = SHARED + SIM
-STALL_ITERATIONS = 14
+STALL_ITERATIONS = 10
 
 
 @dataclass(frozen=True)
