@@ -330,18 +330,43 @@ def test_sync_read_replies_come_in_their_slots():
     assert head.range_m == pytest.approx(0.2)
 
 
-def test_setpoints_move_the_servos_at_their_speed_limit():
+@pytest.mark.parametrize(
+    ("rev_cmd", "lin_cmd", "rev_speed", "lin_speed"),
+    [
+        # Commanded limits above what the actuators do: no-load speed at 8 V,
+        # proportional to voltage from the 6 V ratings (the simulator's model).
+        (10.0, 0.05, 1.0472 * 8 / 6, 0.013 * 8 / 6),
+        # Commanded limits below: the module keeps to them.
+        (0.5, 0.005, 0.5, 0.005),
+    ],
+)
+def test_setpoints_move_the_servos_at_their_speed_limit(rev_cmd, lin_cmd, rev_speed, lin_speed):
     bus = _bus()
     bus.receive(encode_frame(p.torque(BROADCAST_ID, True)), 0.0)
-    sps = [p.Setpoint(i, 0.5, 10.0, 0.02, 0.05) for i in range(1, 9)]
-    bus.receive(encode_frame(p.sync_write(sps)), 0.0)
-    for k in range(1, 11):
-        bus.step(k * 0.01)
+    sps = [p.Setpoint(i, 0.5, rev_cmd, 0.02, lin_cmd) for i in range(1, 9)]
+    for k in range(0, 11):
+        if k:
+            bus.step(k * 0.01)
         bus.receive(encode_frame(p.sync_write(sps)), k * 0.01)
     m = bus.module(1).servos
-    # Saturated at the rated speeds (8 V > 6 V, so the 6 V figures cap it) for 0.1 s.
-    assert m.revolute == pytest.approx(LIMITS.revolute_speed * 0.1, rel=1e-6)
-    assert m.linear == pytest.approx(LIMITS.linear_speed * 0.1, rel=1e-6)
+    # Far from the setpoint the P-law is saturated: distance = speed x 0.1 s.
+    assert m.revolute == pytest.approx(rev_speed * 0.1, rel=1e-3)
+    assert m.linear == pytest.approx(lin_speed * 0.1, rel=1e-3)
+
+
+def test_torque_scales_with_voltage_and_a_load_above_it_stalls():
+    bus = ModuleBus(3, LIMITS, BusTiming(), supply_voltage=4.0)
+    bus.receive(encode_frame(p.torque(BROADCAST_ID, True)), 0.0)
+    module = bus.module(1)
+    module.servos.load_torque = 0.939 * 4 / 6 * 1.01  # just above the stall torque at 4 V
+    bus.receive(encode_frame(p.sync_write([p.Setpoint(1, 0.5, 1.0, 0.0, 0.0)])), 0.0)
+    bus.step(0.05)
+    assert module.servos.revolute == 0.0
+    word = module.status_word()
+    assert word & p.Status.OVERLOAD and word & p.Status.UNDERVOLTAGE  # 4 V < 4.8 V
+    module.servos.load_torque = 0.939 * 4 / 6 * 0.99
+    bus.step(0.1)
+    assert module.servos.revolute > 0.0 and not module.status_word() & p.Status.OVERLOAD
 
 
 def test_module_refuses_a_setpoint_outside_its_limits():

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from snake_driver import protocol as p
 from snake_driver.errors import ProtocolError
 from snake_driver.framing import BROADCAST_ID, Frame, StreamParser, encode_frame
-from snake_driver.servo import UNDERVOLTAGE, ActuatorLimits, ModuleServos
+from snake_driver.servo import BROWNOUT, UNDERVOLTAGE, ActuatorLimits, ModuleServos
 from snake_driver.timing import BusTiming
 
 DEFAULT_WATCHDOG_S = 0.25  # a module holds position this long after power-on without commands
@@ -72,7 +72,7 @@ class ModuleFirmware:
             linear=s.linear,
             revolute_setpoint=s.revolute_setpoint,
             linear_setpoint=s.linear_setpoint,
-            current=s.current(self.torque_on, self.supply_voltage),
+            current=s.current(self.torque_on, self.supply_voltage, self.has_joints),
             supply_voltage=self.supply_voltage,
             status=word,
             rx_errors=self.rx_errors,
@@ -174,7 +174,7 @@ class ModuleFirmware:
         if inst == p.Instruction.TORQUE:
             if len(params) != 1 or params[0] > 1:
                 return p.ErrorBits.LENGTH if len(params) != 1 else p.ErrorBits.RANGE, b""
-            if params[0] and self.supply_voltage < UNDERVOLTAGE:
+            if params[0] and self.supply_voltage < BROWNOUT:
                 return p.ErrorBits.ACCESS, b""
             if params[0] and not self.torque_on:
                 self.hold()  # energise where the joint is, never jump to an old setpoint

@@ -1,29 +1,29 @@
 """Servo dynamics of one module for the emulator: rate-limited position tracking.
 
-Stand-in for the simulator's actuator model (snake_sim) until that lands; the
-limits are the same robot.* parameters. Each joint moves toward its setpoint
-with a proportional law saturated at the joint's speed, the lower of the
-commanded speed limit and the actuator's speed at the present supply voltage:
+Speed and torque limits and currents come from the simulator's actuator model
+(snake_sim.actuators: stall torque and no-load speed proportional to the
+supply voltage, currents proportional to torque and speed), so the emulated
+modules and kinematic_sim agree. Each joint moves toward its setpoint with a
+proportional law saturated at the lower of the commanded speed limit and the
+actuator's speed at the present voltage:
 
-    v = clip(k (q_sp - q), -v_max, v_max),   v_max = min(v_cmd, v_rated min(1, U / 6 V))
+    v = clip(k (q_sp - q), -v_max, v_max),   v_max = min(v_cmd, omega_max(U))
 
-The servo's stall torque scales with supply voltage, tau_max = tau_rated U / 6 V;
-a load torque (or force) above it stalls the joint and raises OVERLOAD. The
-current is logic + moving + holding parts, each proportional to what drives it.
+A load torque (or force) above the stall torque at U stalls the joint and
+raises OVERLOAD.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-RATED_VOLTAGE = 6.0  # V, the voltage of the HS-645MG / L12 data-sheet figures
-UNDERVOLTAGE = 3.5  # V, below it the servos do not run (the paper used 4 V and 8 V)
+import numpy as np
+from snake_sim import actuators
+
+UNDERVOLTAGE = actuators.SERVO_MIN_VOLTAGE  # status flag, as the simulator raises it
+BROWNOUT = 3.5  # V, below it the servos do not run at all (the paper drove them at 4 V)
+LINEAR_RATED_VOLTAGE = 6.0  # the simulator's default sim.linear_rated_voltage
 GAIN = 20.0  # 1/s, position loop gain of the module firmware
-LOGIC_CURRENT = 0.03  # A, ATmega16, RS422 transceivers, sensor
-REVOLUTE_RUN_CURRENT = 0.35  # A at rated speed, no load (HS-645MG running current)
-REVOLUTE_STALL_CURRENT = 2.5  # A at stall torque
-LINEAR_RUN_CURRENT = 0.2  # A at rated speed, no load (Firgelli L12)
-LINEAR_STALL_CURRENT = 0.46  # A at maximum force
 MOVING_TOLERANCE = (1e-3, 1e-5)  # rad, m: a joint closer than this to its setpoint is at rest
 
 
@@ -47,17 +47,16 @@ class ActuatorLimits:
             linear_force=values["robot.linear_force"],
         )
 
-    def revolute_speed_at(self, voltage: float) -> float:
-        return self.revolute_speed * min(1.0, max(voltage, 0.0) / RATED_VOLTAGE)
-
-    def linear_speed_at(self, voltage: float) -> float:
-        return self.linear_speed * min(1.0, max(voltage, 0.0) / RATED_VOLTAGE)
-
-    def stall_torque_at(self, voltage: float) -> float:
-        return self.servo_torque * max(voltage, 0.0) / RATED_VOLTAGE
-
-    def max_force_at(self, voltage: float) -> float:
-        return self.linear_force * min(1.0, max(voltage, 0.0) / RATED_VOLTAGE)
+    def at(self, voltage: float) -> actuators.Limits:
+        """The simulator's limits at this supply voltage."""
+        return actuators.limits(
+            max(voltage, 0.0),
+            self.servo_torque,
+            self.revolute_speed,
+            self.linear_force,
+            self.linear_speed,
+            LINEAR_RATED_VOLTAGE,
+        )
 
 
 def _track(q: float, target: float, speed: float, dt: float) -> tuple[float, float]:
@@ -89,17 +88,16 @@ class ModuleServos:
     def step(self, dt: float, torque_on: bool, voltage: float) -> None:
         self.revolute_velocity = self.linear_velocity = 0.0
         self.overload = False
-        if not torque_on or voltage < UNDERVOLTAGE or dt <= 0.0:
+        if not torque_on or voltage < BROWNOUT or dt <= 0.0:
             return
-        lim = self.limits
-        rev_speed = lim.revolute_speed_at(voltage)
-        lin_speed = lim.linear_speed_at(voltage)
+        lim = self.limits.at(voltage)
+        rev_speed, lin_speed = lim.omega_max, lim.speed_max
         if self.revolute_speed_cmd > 0.0:
             rev_speed = min(rev_speed, self.revolute_speed_cmd)
         if self.linear_speed_cmd > 0.0:
             lin_speed = min(lin_speed, self.linear_speed_cmd)
-        stalled_rev = abs(self.load_torque) > lim.stall_torque_at(voltage)
-        stalled_lin = abs(self.load_force) > lim.max_force_at(voltage)
+        stalled_rev = abs(self.load_torque) > lim.tau_max
+        stalled_lin = abs(self.load_force) > lim.force_max
         self.overload = stalled_rev or stalled_lin
         # Integrate in sub-steps so the P-law stays stable at any emulator tick.
         steps = max(1, int(dt * GAIN / 0.5) + 1)
@@ -120,17 +118,14 @@ class ModuleServos:
             or abs(self.linear_setpoint - self.linear) > MOVING_TOLERANCE[1]
         )
 
-    def current(self, torque_on: bool, voltage: float) -> float:
-        if not torque_on or voltage < UNDERVOLTAGE:
-            return LOGIC_CURRENT
-        lim = self.limits
-        scale = voltage / RATED_VOLTAGE
-        rev_load = min(1.0, abs(self.load_torque) / max(lim.stall_torque_at(voltage), 1e-9))
-        lin_load = min(1.0, abs(self.load_force) / max(lim.max_force_at(voltage), 1e-9))
-        return (
-            LOGIC_CURRENT
-            + REVOLUTE_RUN_CURRENT * scale * abs(self.revolute_velocity) / lim.revolute_speed
-            + REVOLUTE_STALL_CURRENT * scale * rev_load
-            + LINEAR_RUN_CURRENT * scale * abs(self.linear_velocity) / lim.linear_speed
-            + LINEAR_STALL_CURRENT * scale * lin_load
+    def current(self, torque_on: bool, voltage: float, has_joints: bool = True) -> float:
+        if not torque_on or voltage < BROWNOUT or not has_joints:
+            return actuators.ELECTRONICS_CURRENT
+        currents = actuators.module_currents(
+            self.limits.at(voltage),
+            np.array([self.load_torque]),
+            np.array([self.revolute_velocity]),
+            np.array([self.load_force]),
+            np.array([self.linear_velocity]),
         )
+        return float(currents[0])
