@@ -8,6 +8,10 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>snake_common</exec_depend>
+  <!-- The mcap Python library (PyPI "mcap") has no rosdep key: pip install mcap on the robot PC. -->
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
@@ -16,6 +20,9 @@
   <exec_depend>python3-lz4</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>sensor_msgs</test_depend>
+  <test_depend>visualization_msgs</test_depend>
+  <test_depend>snake_msgs</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
