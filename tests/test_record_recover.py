@@ -12,7 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from snake_record.bag import read_messages, scan_file
 from snake_record.errors import BagReadError
-from snake_record.metadata import read_metadata
+from snake_record.metadata import read_metadata, write_metadata
 from snake_record.recover import recover
 from test_record_writer import joint_state, new_writer, rosbags_messages, write_series
 
@@ -112,6 +112,12 @@ def test_a_split_bag_killed_in_its_third_file(tmp_path):
     unflushed = write_series(writer, 5, t0=4 * 10**9)
     writer.close()
     (bag / "multi_2.mcap").write_bytes(last)  # as SIGKILL leaves it
+    # metadata.yaml as written at the last split: it does not know multi_2.mcap yet.
+    meta = read_metadata(bag)
+    meta.files = meta.files[:2]
+    write_metadata(bag, meta)
+    with pytest.raises(BagReadError, match=r"multi_2\.mcap .*recover"):
+        list(read_messages(bag))
     (bag / "metadata.yaml").write_text("rosbag2_bagfile_information: {version: 9")  # torn
     report = recover(bag)
     assert report.rewritten == [str(bag / "multi_2.mcap")]

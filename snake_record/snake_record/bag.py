@@ -42,11 +42,7 @@ def bag_files(bag_dir: str | os.PathLike) -> list[Path]:
     if not bag_dir.is_dir():
         raise BagReadError(f"no bag at {bag_dir}")
     if (bag_dir / METADATA_FILE).exists():
-        files = [bag_dir / f.path for f in read_metadata(bag_dir).files]
-        missing = [str(f) for f in files if not f.exists()]
-        if missing:
-            raise BagReadError(f"bag {bag_dir} lists missing files: {', '.join(missing)}")
-        return files
+        return [bag_dir / f.path for f in bag_metadata(bag_dir).files]
     files = sorted(bag_dir.glob("*.mcap"), key=lambda p: (_file_index(p), p.name))
     if not files:
         raise BagReadError(f"no .mcap files in {bag_dir}")
@@ -146,10 +142,26 @@ def _strip(message: Message) -> Message:
 
 
 def bag_metadata(bag_dir: str | os.PathLike) -> BagMetadata:
-    """metadata.yaml of a bag, or an error telling the user to recover it."""
-    if not (Path(bag_dir) / METADATA_FILE).exists():
+    """metadata.yaml of a bag that matches its files, or an error telling to recover it.
+
+    The recorder rewrites metadata.yaml at every split, so after a crash it may exist but
+    not list the file that was being written: that file's data would silently be missed.
+    """
+    bag_dir = Path(bag_dir)
+    if not (bag_dir / METADATA_FILE).exists():
         raise BagReadError(
             f"{bag_dir} has no {METADATA_FILE} (recording interrupted?); "
             "run `snake-bag recover` on it"
         )
-    return read_metadata(bag_dir)
+    meta = read_metadata(bag_dir)
+    listed = {f.path for f in meta.files}
+    missing = sorted(p for p in listed if not (bag_dir / p).exists())
+    if missing:
+        raise BagReadError(f"bag {bag_dir} lists missing files: {', '.join(missing)}")
+    unlisted = sorted(p.name for p in bag_dir.glob("*.mcap") if p.name not in listed)
+    if unlisted:
+        raise BagReadError(
+            f"{', '.join(unlisted)} in {bag_dir} not in {METADATA_FILE} (recording "
+            "interrupted?); run `snake-bag recover` on it"
+        )
+    return meta
