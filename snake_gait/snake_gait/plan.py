@@ -55,8 +55,11 @@ class Phase:
         )
 
     def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """q, qd, qdd at phase-local times t (clipped to [0, duration])."""
-        return evaluate(self.coefficients, np.clip(t, 0.0, self.duration))
+        """q, qd, qdd at phase-local times t (clipped to [0, duration]); like GaitPlan.sample."""
+        q, qd, qdd = evaluate(self.coefficients, np.clip(t, 0.0, self.duration))
+        if np.ndim(t) == 0:
+            return q[0], qd[0], qdd[0]
+        return q, qd, qdd
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,0 +1,73 @@
+"""Every ROS message <-> gait core conversion of the gait_planner node."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from sensor_msgs.msg import JointState
+
+from snake_msgs.action import Locomote
+from snake_msgs.msg import GaitState
+
+
+def joint_command(names: Sequence[str], q: np.ndarray, qd: np.ndarray, stamp: Time) -> JointState:
+    msg = JointState()
+    msg.header.stamp = stamp
+    msg.name = list(names)
+    msg.position = [float(v) for v in q]
+    msg.velocity = [float(v) for v in qd]
+    return msg
+
+
+def measured_positions(msg: JointState, names: Sequence[str]) -> np.ndarray:
+    """Positions in the order of names; NaN for a joint the message lacks."""
+    index = {name: i for i, name in enumerate(msg.name)}
+    out = np.full(len(names), np.nan)
+    for j, name in enumerate(names):
+        i = index.get(name)
+        if i is not None and i < len(msg.position):
+            out[j] = msg.position[i]
+    return out
+
+
+def gait_state(
+    stamp: Time,
+    pattern: str,
+    anchor_curve: str,
+    cycle: int,
+    phase: int,
+    phase_count: int,
+    progress: float,
+    anchored: Sequence[bool],
+    predicted_cycle_distance: float,
+) -> GaitState:
+    msg = GaitState()
+    msg.header.stamp = stamp
+    msg.pattern = pattern
+    msg.anchor_curve = anchor_curve
+    msg.cycle = int(cycle)
+    msg.phase = int(phase)
+    msg.phase_count = int(phase_count)
+    msg.phase_progress = float(progress)
+    msg.anchored = [bool(a) for a in anchored]
+    msg.predicted_cycle_distance = float(predicted_cycle_distance)
+    return msg
+
+
+def feedback(cycle: int, phase: int, distance: float) -> Locomote.Feedback:
+    msg = Locomote.Feedback()
+    msg.cycle = int(cycle)
+    msg.phase = int(phase)
+    msg.distance = float(distance)
+    return msg
+
+
+def result(success: bool, message: str, cycles_completed: int, distance: float) -> Locomote.Result:
+    msg = Locomote.Result()
+    msg.success = bool(success)
+    msg.message = message
+    msg.cycles_completed = int(cycles_completed)
+    msg.distance = float(distance)
+    return msg
