@@ -144,3 +144,23 @@ def test_advances_sum_to_the_total_travel(advances):
     results = locomotion.analyse(Recording(gait=gait, body=body))
     assert len(results) == len(advances)
     assert sum(r.head_advance_m for r in results) == pytest.approx(x[-1] - x[0], abs=1e-9)
+
+
+def test_a_stray_sample_inside_a_cycle_does_not_split_it():
+    gait, body, _ = run([0.1, 0.1])
+    k = int((1.0 + 5.0) * RATE)  # mid cycle 1
+    gait.cycle[k] = 0
+    gait.phase[k] = 0
+    results = locomotion.analyse(Recording(gait=gait, body=body))
+    assert [r.cycle for r in results] == [1, 2]
+    assert results[0].head_advance_m == pytest.approx(0.1, abs=1e-6)
+
+
+def test_a_new_goal_after_a_pause_starts_its_own_cycles():
+    gait, body, _ = run([0.1, 0.1])
+    second = gait.cycle == 2
+    gait.cycle[second] = 1  # a second goal of one cycle after the first
+    idle = (gait.t > 10.5) & (gait.t < 11.8)
+    gait.cycle[idle] = 0
+    results = locomotion.analyse(Recording(gait=gait, body=body))
+    assert [r.cycle for r in results] == [1, 1]

@@ -22,6 +22,7 @@ import numpy as np
 from snake_analysis.recording import GaitSeries, RangeSeries, Recording, RecordingError
 
 RANGE_WINDOW_S = 0.1  # half width of the averaging window on head_range
+MERGE_GAP_S = 0.5
 
 
 @dataclass(frozen=True)
@@ -59,30 +60,36 @@ class CycleResult:
         }
 
 
-def cycle_windows(gait: GaitSeries) -> list[CycleWindow]:
-    """The completed cycles of a run, in order."""
+def cycle_windows(gait: GaitSeries, merge_gap_s: float = MERGE_GAP_S) -> list[CycleWindow]:
+    """The completed cycles of a run, in order.
+
+    A cycle number that reappears within merge_gap_s after a run of other samples
+    (a stray idle or reordered message) continues that cycle.
+    """
     cycle = np.asarray(gait.cycle, dtype=np.int64)
     t = np.asarray(gait.t, dtype=float)
-    windows = []
-    i = 0
     n = cycle.size
+    runs: list[list[int]] = []  # [cycle, first index, last index]
+    i = 0
     while i < n:
-        c = int(cycle[i])
-        if c == 0:
-            i += 1
-            continue
         j = i
-        while j < n and cycle[j] == c:
+        while j < n and cycle[j] == cycle[i]:
             j += 1
-        predicted = float(np.nanmedian(gait.predicted[i:j]))
-        if j < n:
-            windows.append(CycleWindow(c, float(t[i]), float(t[j]), predicted))
-        else:
-            last = j - 1
-            done = gait.phase[last] == gait.phase_count[last] and gait.phase_progress[last] >= 1.0
-            if done:
-                windows.append(CycleWindow(c, float(t[i]), float(t[last]), predicted))
+        c = int(cycle[i])
+        if c != 0:
+            last = runs[-1] if runs else None
+            if last is not None and last[0] == c and t[i] - t[last[2]] <= merge_gap_s:
+                last[2] = j - 1
+            else:
+                runs.append([c, i, j - 1])
         i = j
+    windows = []
+    for c, first, last in runs:
+        predicted = float(np.nanmedian(gait.predicted[first : last + 1]))
+        if last + 1 < n:
+            windows.append(CycleWindow(c, float(t[first]), float(t[last + 1]), predicted))
+        elif gait.phase[last] == gait.phase_count[last] and gait.phase_progress[last] >= 1.0:
+            windows.append(CycleWindow(c, float(t[first]), float(t[last]), predicted))
     return windows
 
 
