@@ -1,0 +1,242 @@
+"""gait_planner in its own process, seen from another process over DDS."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from harness import wait_until
+from rcl_interfaces.msg import Parameter as ParameterMsg
+from rcl_interfaces.msg import ParameterType, ParameterValue
+from rcl_interfaces.srv import GetParameters, SetParameters
+from rclpy.action import ActionClient
+from rclpy.qos import QoSProfile
+from sensor_msgs.msg import JointState
+from snake_gait.params import resolve_gait
+from snake_gait.plan import build_plan
+from std_srvs.srv import Trigger
+
+from snake_msgs.action import Locomote
+from snake_msgs.msg import GaitState
+
+pytestmark = pytest.mark.integration
+
+NODE = "/snake/gait_planner"
+# A fast robot so that a cycle takes about a second (timing is the plan's, not the test's).
+FAST = {
+    "robot.revolute_speed": 20.0,
+    "robot.linear_speed": 0.5,
+    "gait.min_phase_s": 0.1,
+}
+
+
+def start(graph, **params):
+    proc = graph.start("gait_planner", params=params)
+    proc.wait_for_output(r"streaming joint_commands", timeout=20.0)
+    graph.wait_for_topic("/snake/joint_commands", timeout=10.0)
+    return proc
+
+
+def set_parameter(graph, name, value):
+    msg = ParameterMsg(name=name)
+    if isinstance(value, bool):
+        msg.value = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=value)
+    elif isinstance(value, float):
+        msg.value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+    elif isinstance(value, int):
+        msg.value = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=value)
+    elif isinstance(value, list):
+        msg.value = ParameterValue(
+            type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=value
+        )
+    else:
+        msg.value = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
+    response = graph.call(
+        f"{NODE}/set_parameters", SetParameters, SetParameters.Request(parameters=[msg])
+    )
+    return response.results[0]
+
+
+def get_parameter(graph, name):
+    response = graph.call(
+        f"{NODE}/get_parameters", GetParameters, GetParameters.Request(names=[name])
+    )
+    return response.values[0]
+
+
+class Goal:
+    """An action client goal, waited on with conditions."""
+
+    def __init__(self, graph, cycles, pattern=""):
+        self.client = ActionClient(graph.node, Locomote, "/snake/locomote")
+        assert self.client.wait_for_server(timeout_sec=10.0), "no locomote action server"
+        self.feedback = []
+        future = self.client.send_goal_async(
+            Locomote.Goal(pattern=pattern, cycles=cycles),
+            feedback_callback=lambda fb: self.feedback.append(fb.feedback),
+        )
+        wait_until(future.done, 10.0, "the goal to be answered")
+        self.handle = future.result()
+        assert self.handle.accepted
+        self.result_future = self.handle.get_result_async()
+
+    def result(self, timeout=30.0):
+        wait_until(self.result_future.done, timeout, "the locomote result")
+        return self.result_future.result()
+
+    def destroy(self):
+        self.client.destroy()
+
+
+def test_stream_runs_at_the_configured_rate_in_its_namespace(graph):
+    start(graph, **{"gait.rate_hz": 200.0})
+    wait_until(
+        lambda: ("gait_planner", "/snake") in graph.node.get_node_names_and_namespaces(),
+        10.0,
+        "/snake/gait_planner in the graph",
+    )
+    msgs = graph.collect("/snake/joint_commands", JointState, 300, timeout=15.0)
+    names = [f"rev_{i}" for i in range(1, 8)] + [f"lin_{i}" for i in range(1, 8)]
+    assert all(list(m.name) == names for m in msgs)
+    assert all(len(m.position) == 14 and len(m.velocity) == 14 for m in msgs)
+    stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in msgs])
+    periods = np.diff(stamps)
+    # the planner stamps each command with the time it was computed, on its clock
+    assert np.median(periods) == pytest.approx(1 / 200.0, rel=0.1)
+    assert stamps[-1] - stamps[0] == pytest.approx(299 / 200.0, rel=0.15)
+    state = graph.wait_for_message("/snake/gait_state", GaitState, timeout=5.0)
+    assert state.phase == GaitState.PHASE_IDLE and state.phase_count == 5
+    expected = build_plan(resolve_gait({})).predicted_cycle_distance
+    assert state.predicted_cycle_distance == pytest.approx(expected)
+
+
+def test_locomote_runs_the_cycles_with_feedback_and_a_result(graph):
+    params = dict(FAST, **{"gait.closed_loop": False, "gait.rate_hz": 100.0})
+    start(graph, **params)
+    plan = build_plan(resolve_gait(params))
+    commands = graph.subscribe("/snake/joint_commands", JointState, QoSProfile(depth=1000))
+    states = graph.subscribe("/snake/gait_state", GaitState, QoSProfile(depth=1000))
+    goal = Goal(graph, cycles=2)
+    result = goal.result(timeout=30.0).result
+    assert result.success, result.message
+    assert result.cycles_completed == 2
+    assert result.distance == pytest.approx(2 * plan.predicted_cycle_distance)
+    seen = {(fb.cycle, fb.phase) for fb in goal.feedback}
+    assert {(c, p) for c in (1, 2) for p in range(1, 6)} <= seen
+    # feedback distance: the predicted advance over the cycles completed so far
+    distances = sorted(
+        {round(fb.distance / plan.predicted_cycle_distance, 9) for fb in goal.feedback}
+    )
+    assert distances[0] == 0.0 and set(distances) <= {0.0, 1.0, 2.0} and 1.0 in distances
+    phases = [(s.cycle, s.phase) for s in states if s.phase > 0]
+    assert (1, 2) in phases and (2, 5) in phases
+    push = next(s for s in states if s.phase == 2)
+    assert list(push.anchored) == list(plan.phases[1].anchored)
+    # the commands stayed within the limits and ended holding the cycle's end pose
+    q = np.array([m.position for m in commands])
+    assert np.all(q >= plan.lower - 1e-12) and np.all(q <= plan.upper + 1e-12)
+    last = graph.wait_for_message("/snake/joint_commands", JointState, timeout=5.0)
+    assert np.allclose(last.position, plan.phases[-1].q_end, atol=1e-9)
+    assert np.allclose(last.velocity, 0.0)
+    goal.destroy()
+
+
+def test_a_goal_can_be_canceled_and_the_robot_holds(graph):
+    start(graph, **dict(FAST, **{"gait.closed_loop": False}))
+    goal = Goal(graph, cycles=50)
+    wait_until(lambda: any(fb.phase >= 2 for fb in goal.feedback), 20.0, "the push phase")
+    cancel = goal.handle.cancel_goal_async()
+    wait_until(cancel.done, 10.0, "the cancel response")
+    wrapped = goal.result(timeout=10.0)
+    assert wrapped.status == 5  # action_msgs/GoalStatus.STATUS_CANCELED
+    assert not wrapped.result.success and "canceled" in wrapped.result.message
+    assert wrapped.result.cycles_completed < 50
+    held = graph.collect("/snake/joint_commands", JointState, 20, timeout=5.0)
+    positions = np.array([m.position for m in held])
+    assert np.allclose(positions, positions[0]) and np.allclose([m.velocity for m in held], 0.0)
+    state = graph.wait_for_message("/snake/gait_state", GaitState, timeout=5.0)
+    assert state.phase == GaitState.PHASE_IDLE
+    goal.destroy()
+
+
+def test_stop_service_aborts_the_goal_with_a_message(graph):
+    start(graph, **dict(FAST, **{"gait.closed_loop": False}))
+    goal = Goal(graph, cycles=50)
+    wait_until(lambda: goal.feedback, 20.0, "feedback")
+    response = graph.call("/snake/stop", Trigger)
+    assert response.success
+    wrapped = goal.result(timeout=10.0)
+    assert wrapped.status == 6  # STATUS_ABORTED
+    assert "stopped by the stop service" in wrapped.result.message
+    goal.destroy()
+
+
+def test_closed_loop_waits_for_joint_states_and_aborts_without_them(graph):
+    start(graph, **dict(FAST, **{"gait.closed_loop": True, "gait.phase_timeout_s": 0.5}))
+    goal = Goal(graph, cycles=1)
+    wrapped = goal.result(timeout=20.0)
+    assert wrapped.status == 6
+    assert "no joint_states received" in wrapped.result.message
+    assert "gait.phase_timeout_s = 0.5 s" in wrapped.result.message
+    goal.destroy()
+
+
+def test_closed_loop_completes_when_the_joints_follow(graph):
+    # Stand-in robot: joint_states echo the commands (an ideal actuator); the real
+    # robot stand-in is kinematic_sim, tested with its own package.
+    start(graph, **dict(FAST, **{"gait.closed_loop": True, "gait.phase_timeout_s": 5.0}))
+    echo = graph.node.create_publisher(JointState, "/snake/joint_states", 10)
+    sub = graph.node.create_subscription(
+        JointState, "/snake/joint_commands", lambda m: echo.publish(m), 10
+    )
+    try:
+        goal = Goal(graph, cycles=1)
+        result = goal.result(timeout=30.0).result
+        assert result.success, result.message
+        assert result.cycles_completed == 1
+        goal.destroy()
+    finally:
+        graph.node.destroy_subscription(sub)
+        graph.node.destroy_publisher(echo)
+
+
+def test_bad_parameter_values_are_refused_with_a_message(graph):
+    start(graph)
+    refused = set_parameter(graph, "pipe.diameter", 0.5)
+    assert not refused.successful and "D = d - w" in refused.reason
+    refused = set_parameter(graph, "gait.linear_protrusion", 0.08)
+    assert not refused.successful and "stroke" in refused.reason
+    refused = set_parameter(graph, "gait.anchor_curve", "sine")
+    assert not refused.successful and "sine" in refused.reason
+    refused = set_parameter(graph, "gait.phase_durations", [1.0, 2.0])
+    assert not refused.successful and "5-phase" in refused.reason
+    # nothing changed
+    assert get_parameter(graph, "pipe.diameter").double_value == pytest.approx(0.12)
+    accepted = set_parameter(graph, "gait.anchor_curve", "gaussian")
+    assert accepted.successful, accepted.reason
+    state = graph.wait_for_message(
+        "/snake/gait_state", GaitState, lambda s: s.anchor_curve == "gaussian", timeout=5.0
+    )
+    assert state.anchor_curve == "gaussian"
+
+
+def test_geometry_cannot_change_during_motion_but_timing_can(graph):
+    start(graph, **dict(FAST, **{"gait.closed_loop": False}))
+    goal = Goal(graph, cycles=50)
+    wait_until(lambda: goal.feedback, 20.0, "feedback")
+    refused = set_parameter(graph, "pipe.diameter", 0.13)
+    assert not refused.successful
+    assert "cannot change while a locomote goal runs" in refused.reason
+    accepted = set_parameter(graph, "gait.speed_scale", 0.5)
+    assert accepted.successful, accepted.reason
+    cancel = goal.handle.cancel_goal_async()
+    wait_until(cancel.done, 10.0, "the cancel response")
+    goal.result(timeout=10.0)
+    goal.destroy()
+
+
+def test_bad_start_parameters_exit_with_a_one_line_reason(graph):
+    proc = graph.start("gait_planner", params={"robot.module_width": 0.2})
+    proc.expected_exit = 1
+    wait_until(lambda: not proc.running(), 20.0, "gait_planner to exit")
+    assert proc.popen.returncode == 1
+    assert "gait_planner: D = d - w" in proc.output()
