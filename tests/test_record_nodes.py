@@ -518,7 +518,6 @@ def test_messages_the_recorder_misses_are_counted_as_lost(graph, tmp_path):
 def test_with_sim_time_log_time_is_the_graph_clock(graph, tmp_path):
     bag = tmp_path / "sim"
     clock_pub = graph.node.create_publisher(Clock, "/clock", 10)
-    pub = graph.node.create_publisher(JointState, "/snake/joint_states", RELIABLE)
     sim_start = 1_000_000_000_000  # 1000 s of sim time, far from the wall clock
 
     def tick(i):
@@ -526,17 +525,25 @@ def test_with_sim_time_log_time_is_the_graph_clock(graph, tmp_path):
         msg.clock.sec, msg.clock.nanosec = divmod(sim_start + i * 10_000_000, 10**9)
         clock_pub.publish(msg)
 
+    recorder = start_recorder(graph, bag, ["/snake/joint_states"], use_sim_time=True)
+    # The topic appears later and there is no /clock yet: discovery runs on the wall clock.
+    pub = graph.node.create_publisher(JointState, "/snake/joint_states", RELIABLE)
+    wait_subscribed(recorder, ["/snake/joint_states"])
+    wait_until(lambda: pub.get_subscription_count() >= 1, 10, "the recorder's subscription")
+    for i in range(5):  # before any /clock: sim time is still 0
+        pub.publish(JointState(name=["seq"], position=[float(i)]))
+    pub.wait_for_all_acked()
     with Stream(tick, rate_hz=100.0):
-        recorder = start_recorder(graph, bag, ["/snake/joint_states"], use_sim_time=True)
-        wait_subscribed(recorder, ["/snake/joint_states"])
-        wait_until(lambda: pub.get_subscription_count() >= 1, 10, "the recorder's subscription")
         graph.wait_for_message(  # the recorder's status is stamped with sim time: it has /clock
             "/diagnostics", DiagnosticArray, lambda m: m.header.stamp.sec >= sim_start // 10**9
         )
-        for i in range(20):
+        for i in range(5, 20):
             pub.publish(JointState(name=["seq"], position=[float(i)]))
         status_values(graph, lambda v: v.get("messages") == "20")
     assert recorder.stop() == 0
-    times = [m.log_time_ns for m in read_messages(bag)]
-    assert len(times) == 20
-    assert all(sim_start < t < sim_start + 600 * 10**9 for t in times)
+    got = list(read_messages(bag))
+    assert [deserialize_message(m.data, JointState).position[0] for m in got] == [
+        float(i) for i in range(20)
+    ]
+    # The early ones carry the first sim time the recorder saw, none is stamped 0.
+    assert all(sim_start <= m.log_time_ns < sim_start + 600 * 10**9 for m in got)

@@ -15,9 +15,10 @@ from dataclasses import replace
 
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
+from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rosgraph_msgs.msg import Clock
+from rosgraph_msgs.msg import Clock as ClockMsg
 from snake_common.params import ParamSpec
 from snake_common.ros_params import declare
 from std_srvs.srv import Trigger
@@ -142,8 +143,12 @@ class PlayerNode(Node):
         for action in ("pause", "resume", "step"):
             self.create_service(Trigger, f"~/{action}", getattr(self, f"_srv_{action}"))
         if self.params["player.clock_rate_hz"] > 0:
-            self._clock_pub = self.create_publisher(Clock, "/clock", 10)
-            self.create_timer(1.0 / self.params["player.clock_rate_hz"], self._publish_clock)
+            self._clock_pub = self.create_publisher(ClockMsg, "/clock", 10)
+            self.create_timer(
+                1.0 / self.params["player.clock_rate_hz"],
+                self._publish_clock,
+                clock=Clock(clock_type=ClockType.STEADY_TIME),  # the player makes the clock
+            )
         self._thread = threading.Thread(target=self._run, name="playback", daemon=True)
         self._thread.start()
 
@@ -238,7 +243,7 @@ class PlayerNode(Node):
     def _publish_clock(self) -> None:
         with self._cond:
             bag_now = self._schedule.bag_time(time.monotonic_ns())
-        msg = Clock()
+        msg = ClockMsg()
         msg.clock.sec, msg.clock.nanosec = divmod(bag_now, 1_000_000_000)
         self._clock_pub.publish(msg)
 

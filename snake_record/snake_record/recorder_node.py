@@ -15,6 +15,7 @@ from pathlib import Path
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from snake_common.params import ParamSpec
@@ -111,6 +112,7 @@ ARRAYS = {
     "recorder.topics": "topics to record (absolute names, or relative to the namespace)",
     "recorder.exclude": "topics never to record",
 }
+MAX_BEFORE_CLOCK = 100_000  # messages kept while use_sim_time has no /clock yet
 RECORDING, PAUSED, STOPPED, FAILED = "recording", "paused", "stopped", "failed"
 
 
@@ -147,6 +149,7 @@ class RecorderNode(Node):
         self._lost: dict[str, int] = {}
         self._skipped: set[str] = set()
         self._not_recorded = 0
+        self._before_clock: list[tuple] = []
         self._gaps: dict[str, SequenceGaps] = {}
         self._write_lost: dict[str, int] = {}
         self._publisher_counts: dict[str, int] = {}
@@ -157,9 +160,16 @@ class RecorderNode(Node):
             self.create_service(Trigger, f"~/{action}", getattr(self, f"_srv_{action}"))
         self._start_bag(paused=self.params["recorder.start_paused"])
         self._discover()
-        self.create_timer(self.params["recorder.discovery_interval_s"], self._discover)
-        self.create_timer(self.params["recorder.flush_interval_s"], self._flush)
-        self.create_timer(self.params["recorder.diagnostics_period_s"], self._publish_status)
+        # Wall-clock timers even with use_sim_time: a paused or fast simulation must not change
+        # how much a crash can lose, nor stop topic discovery before /clock runs.
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(
+            self.params["recorder.discovery_interval_s"], self._discover, clock=steady
+        )
+        self.create_timer(self.params["recorder.flush_interval_s"], self._flush, clock=steady)
+        self.create_timer(
+            self.params["recorder.diagnostics_period_s"], self._publish_status, clock=steady
+        )
 
     def log(self):
         return logger(self)
@@ -192,6 +202,9 @@ class RecorderNode(Node):
         self.log().info(f"recording to {bag_dir} ({self.state}, compression {writer.compression})")
 
     def _close_bag(self) -> None:
+        if self._before_clock and self.writer is not None:
+            # Stopped before any /clock arrived: these messages can only be stamped 0.
+            self._write_before_clock(0)
         writer, self.writer = self.writer, None
         if writer is None:
             return
@@ -302,21 +315,33 @@ class RecorderNode(Node):
         if self.state != RECORDING:
             self._not_recorded += 1  # paused or stopped: received on purpose, not lost
             return
+        publish_time = info.get("source_timestamp", 0)
         if self._sim_time:
             log_time = self.get_clock().now().nanoseconds
+            if log_time == 0 and len(self._before_clock) < MAX_BEFORE_CLOCK:
+                # No /clock yet: keep the message until sim time is known, rather than
+                # stamping it 0 (which would stretch the bag back to 1970).
+                self._before_clock.append((topic, data, publish_time, sequence))
+                return
+            if self._before_clock:
+                self._write_before_clock(log_time)
         else:
             log_time = info.get("received_timestamp") or time.time_ns()
+        self._write(topic, data, log_time, publish_time, sequence)
+
+    def _write(self, topic, data, log_time, publish_time, sequence) -> None:
         try:
-            self.writer.write(
-                topic,
-                data,
-                log_time,
-                info.get("source_timestamp", 0),
-                sequence & 0xFFFFFFFF,
-            )
+            self.writer.write(topic, data, log_time, publish_time, sequence & 0xFFFFFFFF)
         except BagWriteError as exc:
             self._write_lost[topic] += 1
             self._fail(exc)
+
+    def _write_before_clock(self, log_time: int) -> None:
+        """Messages received before the first /clock, stamped with its time, in order."""
+        early, self._before_clock = self._before_clock, []
+        for topic, data, publish_time, sequence in early:
+            if self.state == RECORDING:
+                self._write(topic, data, log_time, publish_time, sequence)
 
     def _on_lost(self, topic: str, event) -> None:
         self._lost[topic] += int(event.total_count_change)
@@ -328,6 +353,10 @@ class RecorderNode(Node):
 
     # -- timers ------------------------------------------------------------------------------
     def _flush(self) -> None:
+        if self._before_clock and self.writer is not None:
+            now = self.get_clock().now().nanoseconds
+            if now:
+                self._write_before_clock(now)
         if self.writer is not None and self.state in (RECORDING, PAUSED):
             try:
                 self.writer.flush()
