@@ -149,3 +149,21 @@ def test_unknown_analysis_and_empty_input_are_refused(tmp_path):
         analyses.analyse("swimming", [Recording()], tmp_path)
     with pytest.raises(RecordingError):
         analyses.analyse("locomotion", [], tmp_path)
+
+
+def test_a_condition_without_a_holding_interval_is_reported_not_fatal(tmp_path):
+    good = stability_run(0.0)
+    good.name = "good"
+    bad = stability_run(0.0, anchored_modules=())
+    bad.name = "bad"
+    for rec, slope in ((good, 0.0), (bad, 10.0)):
+        rec.parameters = {"pipe.shape": "circular", "pipe.slope_deg": slope,
+                          "supply_voltage": 4.0, "gait.anchor_curve": "gaussian"}  # fmt: skip
+    s = analyses.analyse("stability", [good, bad], tmp_path)
+    ok, err = s["conditions"]
+    assert ok["stable"] is True
+    assert err["stable"] is None and err["max_anchor_displacement_m"] is None
+    assert "no anchored interval" in err["error"]
+    _figures_ok(tmp_path, s)
+    with pytest.raises(RecordingError, match="no condition could be analysed"):
+        analyses.analyse("stability", [bad], tmp_path / "only_bad")

@@ -229,9 +229,16 @@ def analyse_stability(
         limit = threshold_m or stability.default_threshold(
             float(_param(rec, "gait.linear_protrusion"))
         )
-        res = stability.analyse(rec, limit, stability.rear_modules(rec))
-        cond.update(res.to_dict())
         cond["bag"] = rec.name
+        try:
+            res = stability.analyse(rec, limit, stability.rear_modules(rec))
+        except RecordingError as exc:
+            # One condition without a holding interval does not void the sweep.
+            cond.update(stable=None, max_anchor_displacement_m=None, threshold_m=limit,
+                        error=str(exc))  # fmt: skip
+            conditions.append(cond)
+            continue
+        cond.update(res.to_dict())
         conditions.append(cond)
         if res.tracked is not None:
             key = (cond["pipe"], cond["slope_deg"])
@@ -247,6 +254,8 @@ def analyse_stability(
         " of gait.linear_protrusion along the pipe axis while anchored"
     )
     figures = [plots.stability_matrix(conditions, out / "stability_matrix.png")]
+    if all(c["stable"] is None for c in conditions):
+        raise RecordingError("no condition could be analysed: " + conditions[0]["error"])
     thresholds = {c["threshold_m"] for c in conditions}
     limit = min(thresholds)
     for (pipe, slope), group in sorted(

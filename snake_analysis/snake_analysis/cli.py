@@ -129,8 +129,15 @@ def _stability_drive(label: str, progress: Progress, timeout: float):
                 return False
             return seen["holding"]
 
-        client.locomote("concertina", 1, timeout, abort, None, check, holding_over)
-        progress.status(label, "push done")
+        from snake_analysis.experiment_node import GoalFailed
+
+        try:
+            client.locomote("concertina", 1, timeout, abort, None, check, holding_over)
+            progress.status(label, "push done")
+        except GoalFailed as exc:
+            # An anchor that gives way can stall the gait (a phase never reaches its
+            # end): that is a result of the condition, analysed from the bag as it is.
+            progress.status(label, f"gait stopped: {exc}")
 
     return drive
 

@@ -33,6 +33,10 @@ class Aborted(Exception):
     """The run was asked to stop (Ctrl-C or another condition failed)."""
 
 
+class GoalFailed(ProcessError):
+    """gait_planner rejected or aborted the locomote goal (its message says why)."""
+
+
 class _Stopped(Exception):
     """stop_when said the experiment has what it needs."""
 
@@ -111,7 +115,7 @@ class ExperimentClient:
         send = self.action.send_goal_async(goal, feedback_callback=feedback)
         handle = self._wait(send, 30.0, "the goal to be accepted", abort, check)
         if not handle.accepted:
-            raise ProcessError("gait_planner rejected the locomote goal")
+            raise GoalFailed("gait_planner rejected the locomote goal")
         result_future = handle.get_result_async()
         try:
             result = self._wait(

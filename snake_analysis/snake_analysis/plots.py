@@ -293,7 +293,7 @@ def stability_matrix(conditions: Sequence[dict], path: Path) -> Path:
     for c in conditions:
         r = rows.index((c["pipe"], c["slope_deg"]))
         k = cols.index((c["curve"], c["voltage"]))
-        grid[r, k] = 1.0 if c["stable"] else 0.0
+        grid[r, k] = np.nan if c["stable"] is None else float(c["stable"])
         d = c.get("max_anchor_displacement_m")
         text[(r, k)] = "err" if d is None else f"{1e3 * d:.1f}"
     fig, axes = _figure(max(4.5, 1.6 + 0.75 * len(cols)), 1.3 + 0.32 * len(rows))
@@ -307,7 +307,10 @@ def stability_matrix(conditions: Sequence[dict], path: Path) -> Path:
     ax.set_yticks(range(len(rows)), [f"{p} {s:g}°" for p, s in rows], fontsize=7)
     ax.grid(False)
     ax.set_title("Anchor stability")
-    ax.set_xlabel("green: stable, red: failed; numbers: max anchor displacement [mm]", fontsize=7)
+    ax.set_xlabel(
+        "green: stable, red: failed, white: not analysed; numbers: max anchor displacement [mm]",
+        fontsize=7,
+    )
     return _save(fig, path)
 
 
