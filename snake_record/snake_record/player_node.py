@@ -94,12 +94,12 @@ class PlayerNode(Node):
             raise BagConfigError("player.bag is required (the bag directory)")
         self.bag = self.params["player.bag"]
         self.metadata = bag_metadata(self.bag)
-        topics = tuple(self.params["player.topics"])
+        topics = tuple(self.resolve_topic_name(t) for t in self.params["player.topics"])
         self.selection = TopicSelection(
             topics=topics,
             regex=self.params["player.regex"],
             all=not (topics or self.params["player.regex"]),
-            exclude=tuple(self.params["player.exclude"]),
+            exclude=tuple(self.resolve_topic_name(t) for t in self.params["player.exclude"]),
             include_hidden=True,
         )
         self.remaps = parse_remaps(self.params["player.remap"])

@@ -31,7 +31,7 @@ from snake_record.conversions import (
     qos_to_rclpy,
     type_hash_string,
 )
-from snake_record.errors import BagError, BagWriteError
+from snake_record.errors import BagConfigError, BagError, BagWriteError
 from snake_record.loss import SequenceGaps
 from snake_record.node_support import logger, run_node
 from snake_record.qos import adapt_request_to_offers
@@ -144,7 +144,6 @@ class RecorderNode(Node):
         self.state = STOPPED
         self.failure = ""
         self._subs: dict[str, object] = {}
-        self._types: dict[str, str] = {}
         self._topic_meta: dict[str, tuple] = {}
         self._lost: dict[str, int] = {}
         self._skipped: set[str] = set()
@@ -179,9 +178,13 @@ class RecorderNode(Node):
 
     # -- bag lifecycle -----------------------------------------------------------------------
     def _next_bag_dir(self) -> Path:
+        """recorder.output, then <output>_2, _3, ... for bags started after a stop."""
         if not self.bags:
             return self.output
-        return self.output.with_name(f"{self.output.name}_{len(self.bags) + 1}")
+        k = len(self.bags) + 1
+        while (candidate := self.output.with_name(f"{self.output.name}_{k}")).exists():
+            k += 1  # never write into a directory someone else made meanwhile
+        return candidate
 
     def _start_bag(self, paused: bool = False) -> None:
         bag_dir = self._next_bag_dir()
@@ -257,7 +260,6 @@ class RecorderNode(Node):
         request = adapt_request_to_offers(offers)
         hashes = {type_hash_string(p.topic_type_hash) for p in publishers} - {""}
         self._topic_meta[topic] = (type_name, definition, offers, min(hashes, default=""))
-        self._types[topic] = type_name
         self._lost[topic] = 0
         self._gaps[topic] = SequenceGaps()
         self._write_lost[topic] = 0
@@ -409,7 +411,9 @@ class RecorderNode(Node):
             return self._answer(response, False, f"recording failed: {self.failure}")
         try:
             self._start_bag()
-        except BagError as exc:
+        except BagConfigError as exc:  # e.g. the next bag's directory exists: try again later
+            return self._answer(response, False, str(exc))
+        except BagWriteError as exc:
             self._fail(exc)
             return self._answer(response, False, str(exc))
         return self._answer(response, True, f"recording to {self.bags[-1]}")
