@@ -46,6 +46,7 @@ RETIMING = {"gait.speed_scale", "gait.min_phase_s", DURATIONS}
 # Changes that do not touch the plan: taken at once.
 IMMEDIATE = {spec.name for spec in NODE_SPECS} | {"supply_voltage"}
 COMMAND_QOS = QoSProfile(depth=10)
+STATE_RATE_HZ = 50.0
 
 
 class GaitPlannerNode(Node):
@@ -57,6 +58,8 @@ class GaitPlannerNode(Node):
         self._measured: np.ndarray | None = None
         self._hold_latched = False
         self._timer = None
+        self._state_key: tuple = ()
+        self._state_time = -float("inf")
 
         self.declare_parameter(
             DURATIONS,
@@ -237,7 +240,16 @@ class GaitPlannerNode(Node):
             limits = (plan.lower, plan.upper) if run is None else (run.plan.lower, run.plan.upper)
         q = np.clip(q, *limits)  # last guard: never a setpoint outside the limits
         self._commands.publish(conversions.joint_command(names, q, qd, stamp))
-        self._state.publish(state)
+        # gait_state at most STATE_RATE_HZ, and at once when the phase or cycle changes
+        now = self._now()
+        key = (state.pattern, state.cycle, state.phase, state.anchor_curve)
+        if (
+            key != self._state_key
+            or now - self._state_time >= 1.0 / STATE_RATE_HZ
+            or now < self._state_time
+        ):
+            self._state_key, self._state_time = key, now
+            self._state.publish(state)
 
     # action and service ----------------------------------------------------------------
     def _on_goal(self, goal: Locomote.Goal) -> GoalResponse:
