@@ -119,7 +119,9 @@ class Bus:
             data = self.port.read(waiting) if waiting else b""
         except (serial.SerialException, OSError) as exc:
             raise LinkDown(f"read failed: {exc}") from exc
-        for event in [*self.parser.feed(data), *self.parser.flush()]:
+        # No flush: a frame still arriving completes on its own, and a truncated
+        # one is ended by the next frame's leading delimiter.
+        for event in self.parser.feed(data):
             if isinstance(event, ProtocolError):
                 self._count(event)
             else:
@@ -148,9 +150,6 @@ class Bus:
                     got[event.module_id] = event
                 else:
                     self.stats.stray_frames += 1
-        if pending:
-            for error in self.parser.flush():
-                self._count(error)
         return got
 
     def request(self, frame: Frame) -> Frame:

@@ -69,18 +69,7 @@ class BusDriverNode(LifecycleNode):
         values = {s.name: self.get_parameter(s.name).value for s in ROBOT + DRIVER}
         try:
             self.limits = JointLimits.from_params(values)
-            config = DriverConfig(
-                port=values["driver.port"],
-                baud=values["driver.baud"],
-                reply_timeout_s=values["driver.reply_timeout_s"],
-                retries=values["driver.retries"],
-                command_timeout_s=values["driver.command_timeout_s"],
-                module_watchdog_s=values["driver.module_watchdog_s"],
-                module_watchdog_action=values["driver.module_watchdog_action"],
-                reconnect_period_s=values["driver.reconnect_period_s"],
-                silent_cycles=values["driver.silent_cycles"],
-                probe_period_s=values["driver.probe_period_s"],
-            )
+            config = DriverConfig.from_params(values)
             driver = BusDriver(config, self.limits, self.get_logger())
             driver.estop_latched = self.estop_early
             driver.open()

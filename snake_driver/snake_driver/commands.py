@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from snake_common.params import joint_names
 
 from snake_driver import protocol as p
+from snake_driver.driver_params import from_params
 
 SLACK = 1e-9  # float noise at a limit (a planner's 0.05 computed as 0.05000000000000001)
 
@@ -34,13 +35,7 @@ class JointLimits:
 
     @classmethod
     def from_params(cls, values: dict) -> JointLimits:
-        return cls(
-            values["robot.module_count"],
-            values["robot.revolute_limit"],
-            values["robot.linear_stroke"],
-            values["robot.revolute_speed"],
-            values["robot.linear_speed"],
-        )
+        return from_params(cls, values, "robot.")
 
     @property
     def joints(self) -> int:

@@ -31,6 +31,7 @@ import serial
 from snake_driver import protocol as p
 from snake_driver.bus import POLL_S, Bus, BusStats
 from snake_driver.commands import JointLimits, Target, setpoints
+from snake_driver.driver_params import from_params
 from snake_driver.errors import BusTimeout, LinkDown, ModuleError, ProtocolError
 from snake_driver.framing import BROADCAST_ID, encode_frame
 from snake_driver.timing import BusTiming
@@ -52,6 +53,11 @@ class DriverConfig:
     reconnect_period_s: float = 0.2
     silent_cycles: int = 3
     probe_period_s: float = 0.5
+
+    @classmethod
+    def from_params(cls, values: dict) -> DriverConfig:
+        """From the driver.* parameters (each field f is driver.f)."""
+        return from_params(cls, values, "driver.")
 
 
 @dataclass

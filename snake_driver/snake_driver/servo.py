@@ -18,6 +18,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from snake_driver.driver_params import from_params
 from snake_sim import actuators
 
 UNDERVOLTAGE = actuators.SERVO_MIN_VOLTAGE  # status flag, as the simulator raises it
@@ -38,14 +40,7 @@ class ActuatorLimits:
 
     @classmethod
     def from_params(cls, values: dict) -> ActuatorLimits:
-        return cls(
-            revolute_limit=values["robot.revolute_limit"],
-            linear_stroke=values["robot.linear_stroke"],
-            revolute_speed=values["robot.revolute_speed"],
-            linear_speed=values["robot.linear_speed"],
-            servo_torque=values["robot.servo_torque"],
-            linear_force=values["robot.linear_force"],
-        )
+        return from_params(cls, values, "robot.")
 
     def at(self, voltage: float) -> actuators.Limits:
         """The simulator's limits at this supply voltage."""
