@@ -117,3 +117,47 @@ def test_unplug_raises_link_down(emulated):
     with pytest.raises(LinkDown):
         for _ in range(10):
             bus.cycle(SETPOINTS, IDS)
+
+
+def test_a_socket_url_reaches_the_same_bus(graph, tmp_path):
+    """driver.port may be any pyserial URL: here socket:// to a TCP bridge onto the pty
+    (what a networked serial server or `ser2net` provides)."""
+    import select
+    import socket
+    import threading
+
+    link = str(tmp_path / "bus")
+    graph.start("bus_emulator", "--link", link, ros=False)
+    wait_until(lambda: (tmp_path / "bus").exists(), 20, "pty")
+    server = socket.create_server(("127.0.0.1", 0))
+    stop = threading.Event()
+
+    def bridge():
+        conn, _ = server.accept()
+        tty = open_port(link, 1_000_000)
+        try:
+            while not stop.is_set():
+                ready, _, _ = select.select([conn, tty.fileno()], [], [], 0.05)
+                if conn in ready:
+                    data = conn.recv(4096)
+                    if not data:
+                        return
+                    tty.write(data)
+                if tty.fileno() in ready:
+                    conn.sendall(tty.read(tty.in_waiting or 1))
+        finally:
+            tty.close()
+            conn.close()
+
+    thread = threading.Thread(target=bridge, daemon=True)
+    thread.start()
+    port = open_port(f"socket://127.0.0.1:{server.getsockname()[1]}", 1_000_000)
+    try:
+        bus = Bus(port, BusTiming(), reply_margin_s=0.05)
+        assert [bus.ping(i).module_id for i in IDS] == IDS
+        assert bus.cycle(SETPOINTS, IDS).missing == ()
+    finally:
+        port.close()
+        stop.set()
+        thread.join(5)
+        server.close()

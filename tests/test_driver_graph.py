@@ -302,6 +302,8 @@ def test_unplug_and_replug_reconnects_and_resumes_from_the_measured_state(rig_fa
     rig.commander.target = None
     rig.emu.unplug()
     rig.driver.wait_for_output(r"bus adapter lost", timeout=5)
+    # Without setpoints the modules' own watchdog (driver.module_watchdog_s) holds them.
+    wait_until(lambda: all(m["watchdog_hold"] for m in rig.emu.modules()), 3, "module watchdogs")
     rig.bus_diagnostics(lambda v: v["link"] == "down")
     # A command while the adapter is out: it must never reach the modules.
     for _ in range(5):
