@@ -240,3 +240,70 @@ def test_bad_start_parameters_exit_with_a_one_line_reason(graph):
     wait_until(lambda: not proc.running(), 20.0, "gait_planner to exit")
     assert proc.popen.returncode == 1
     assert "gait_planner: D = d - w" in proc.output()
+
+
+def test_a_goal_with_an_unknown_pattern_is_aborted_with_the_reason(graph):
+    start(graph)
+    goal = Goal(graph, cycles=1, pattern="sidewinding")
+    wrapped = goal.result(timeout=10.0)
+    assert wrapped.status == 6
+    assert "sidewinding" in wrapped.result.message and not wrapped.result.success
+    goal.destroy()
+
+
+def test_ctrl_c_during_a_goal_exits_cleanly(graph):
+    proc = start(graph, **dict(FAST, **{"gait.closed_loop": False}))
+    goal = Goal(graph, cycles=50)
+    wait_until(lambda: goal.feedback, 20.0, "feedback")
+    assert proc.stop() == 0
+    proc.assert_clean_exit()
+    goal.destroy()
+
+
+def test_runs_on_sim_time_faster_than_real_time(graph):
+    """With use_sim_time the plan follows /clock; here /clock runs 20 times faster."""
+    import threading
+    import time
+
+    from rosgraph_msgs.msg import Clock
+
+    clock = graph.node.create_publisher(Clock, "/clock", 10)
+    sim = {"t": 1000.0, "run": True}
+
+    def tick():
+        while sim["run"]:
+            sim["t"] += 0.02  # 20 ms of sim time per ms of wall time
+            msg = Clock()
+            msg.clock.sec = int(sim["t"])
+            msg.clock.nanosec = int((sim["t"] % 1.0) * 1e9)
+            clock.publish(msg)
+            time.sleep(0.001)
+
+    thread = threading.Thread(target=tick, daemon=True)
+    thread.start()
+    try:
+        start(graph, **{"use_sim_time": True, "gait.closed_loop": False})
+        msg = graph.wait_for_message("/snake/joint_commands", JointState, timeout=10.0)
+        assert msg.header.stamp.sec >= 1000  # stamped with the sim clock
+        plan = build_plan(resolve_gait({}))
+        states = graph.subscribe("/snake/gait_state", GaitState, QoSProfile(depth=1000))
+        wall = time.monotonic()
+        goal = Goal(graph, cycles=1)
+        result = goal.result(timeout=60.0).result
+        wall = time.monotonic() - wall
+        assert result.success, result.message
+        running = [s for s in states if s.phase > 0]
+        sim_span = (
+            running[-1].header.stamp.sec
+            + 1e-9 * running[-1].header.stamp.nanosec
+            - running[0].header.stamp.sec
+            - 1e-9 * running[0].header.stamp.nanosec
+        )
+        # the cycle took its planned duration on the sim clock, far less on the wall clock
+        assert sim_span == pytest.approx(plan.cycle_duration, rel=0.05)
+        assert wall < plan.cycle_duration / 2
+        goal.destroy()
+    finally:
+        sim["run"] = False
+        thread.join(timeout=2.0)
+        graph.node.destroy_publisher(clock)

@@ -12,6 +12,7 @@ use_sim_time works.
 from __future__ import annotations
 
 import math
+import signal
 import sys
 import threading
 
@@ -24,6 +25,7 @@ from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from snake_common.ros_params import current, declare
 from std_srvs.srv import Trigger
@@ -58,6 +60,8 @@ class GaitPlannerNode(Node):
         self._measured: np.ndarray | None = None
         self._hold_latched = False
         self._timer = None
+        self._idle = threading.Event()
+        self._idle.set()
         self._state_key: tuple = ()
         self._state_time = -float("inf")
 
@@ -261,6 +265,13 @@ class GaitPlannerNode(Node):
         return GoalResponse.ACCEPT
 
     def _execute(self, goal_handle) -> Locomote.Result:
+        self._idle.clear()
+        try:
+            return self._execute_goal(goal_handle)
+        finally:
+            self._idle.set()
+
+    def _execute_goal(self, goal_handle) -> Locomote.Result:
         goal = goal_handle.request
         pattern = goal.pattern or self._values["gait.pattern"]
         with self._lock:
@@ -303,6 +314,8 @@ class GaitPlannerNode(Node):
         result = conversions.result(
             run.status == SUCCEEDED, run.message, run.cycles_completed, run.distance
         )
+        if not self.context.ok():
+            return result  # shut down under us: no goal status can be sent any more
         if run.status == SUCCEEDED:
             goal_handle.succeed()
         elif run.status == CANCELED:
@@ -312,6 +325,13 @@ class GaitPlannerNode(Node):
         level = self.get_logger().info if run.status == SUCCEEDED else self.get_logger().warn
         level(f"locomote {run.status}: {result.message}")
         return result
+
+    def end_goals(self, timeout: float = 2.0) -> None:
+        """Abort a running goal and wait for its callback to report it (before shutdown)."""
+        with self._lock:
+            if self._run is not None:
+                self._run.cancel("gait_planner shut down", status=ABORTED)
+        self._idle.wait(timeout)
 
     def _wait(self, seconds: float) -> None:
         # wall-clock pacing of the goal thread; the motion itself runs on the node clock
@@ -338,15 +358,24 @@ class GaitPlannerNode(Node):
         super().destroy_node()
 
 
+def _interrupt(_signum, _frame) -> None:
+    raise KeyboardInterrupt
+
+
 def main(args=None) -> None:
-    rclpy.init(args=args)
+    # Ctrl-C is handled here rather than by rclpy, so that a running goal can still be
+    # reported as aborted before the context goes away.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGTERM, _interrupt)
     node = None
+    executor = None
     code = 0
     try:
         node = GaitPlannerNode()
         executor = MultiThreadedExecutor()
         executor.add_node(node)
-        executor.spin()
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (shared.ParameterError, GaitError) as exc:
@@ -354,6 +383,10 @@ def main(args=None) -> None:
         print(text if text.startswith(NODE_NAME) else f"{NODE_NAME}: {text}", file=sys.stderr)
         code = 1
     finally:
+        if node is not None:
+            node.end_goals()
+        if executor is not None:
+            executor.shutdown(timeout_sec=2.0)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
