@@ -419,3 +419,19 @@ def test_vectorised_sampling_agrees_with_scalar_sampling():
         assert np.allclose(q[i], qs) and np.allclose(qd[i], qds) and np.allclose(qdd[i], qdds)
     assert plan.phase_at(0.0) == (1, 0.0)
     assert plan.phase_at(plan.cycle_duration)[0] == len(plan.phases)
+
+
+def test_in_a_pipe_wider_than_a_module_two_modules_form_the_amplitude():
+    values = resolve_gait({"pipe.diameter": 0.15})  # d = 0.15 > L = 0.13, D = 0.07
+    plan = build_plan(values)
+    assert plan.modules_per_rise == 2
+    L, D = 0.13, 0.07
+    third = plan.phases[2]
+    geometric, _ = pipe_aligned(third.shape_end, L)
+    # foot on one wall, two modules rising straight across to the other (joint 0 between)
+    assert np.ptp(geometric[:, 1]) == pytest.approx(D, abs=1e-3)
+    rev = third.shape_end[:7]
+    assert abs(rev[0]) < 0.02 and abs(rev[6]) < 0.02  # the run is (nearly) straight
+    assert abs(rev[1]) == pytest.approx(math.asin(D / (2 * L)), abs=0.02)
+    head, _ = run_cycles(plan, cycles=1, shapes=True)
+    assert head[-1] - head[0] == pytest.approx(independent_gain(values), rel=1e-9)

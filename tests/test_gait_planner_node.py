@@ -307,3 +307,18 @@ def test_runs_on_sim_time_faster_than_real_time(graph):
         sim["run"] = False
         thread.join(timeout=2.0)
         graph.node.destroy_publisher(clock)
+
+
+def test_closed_loop_switched_off_during_a_goal_takes_effect_at_once(graph):
+    # no joint_states: closed loop would wait at the approach's end, then time out
+    start(graph, **dict(FAST, **{"gait.closed_loop": True, "gait.phase_timeout_s": 60.0}))
+    goal = Goal(graph, cycles=1)
+    state = graph.wait_for_message(
+        "/snake/gait_state", GaitState, lambda s: s.pattern == "concertina", timeout=10.0
+    )
+    assert state.cycle == 0  # held at the approach, waiting for joints that never report
+    accepted = set_parameter(graph, "gait.closed_loop", False)
+    assert accepted.successful, accepted.reason
+    result = goal.result(timeout=30.0).result
+    assert result.success and result.cycles_completed == 1
+    goal.destroy()

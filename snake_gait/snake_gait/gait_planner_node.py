@@ -174,6 +174,8 @@ class GaitPlannerNode(Node):
             self._values = current(self, SPECS)
             if DURATIONS in names:
                 self._durations = self._read_durations(self._durations_value())
+            if self._run is not None:
+                self._run.sequencing = self._sequencing()  # tolerances and timeout: at once
             if names <= IMMEDIATE:
                 return
             running = self._run is not None and self._run.status == RUNNING
