@@ -1,13 +1,13 @@
 """gait_planner: command stream rate and jitter at a subscriber in another process,
 and the planner's CPU time per gait cycle (the node during a goal, and the core alone).
+
+Processes and the probe node come from tests/harness.py (run_all.py puts tests/ on
+the path): the planner runs as its own process, the probe in this one.
 """
 
 from __future__ import annotations
 
 import os
-import shutil
-import signal
-import subprocess
 import time
 from pathlib import Path
 
@@ -23,118 +23,73 @@ def _cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def _start_planner(env: dict, params: dict) -> subprocess.Popen:
-    argv = [shutil.which("gait_planner"), "--ros-args"]
-    for name, value in params.items():
-        text = str(value).lower() if isinstance(value, bool) else repr(value)
-        argv += ["-p", f"{name}:={text}"]
-    return subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+def _row(benchmark, metric, value, unit, reference, ratio) -> dict:
+    return {
+        "benchmark": benchmark,
+        "metric": metric,
+        "value": float(value),
+        "unit": unit,
+        "reference": reference,
+        "ratio": None if ratio is None else float(ratio),
+    }
 
 
-def _stop(proc: subprocess.Popen) -> None:
-    proc.send_signal(signal.SIGINT)
-    try:
-        proc.wait(10)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait()
+def _graph():
+    from harness import Graph
+
+    return Graph(node_name="bench_gait_probe")
 
 
-class Probe:
-    """An rclpy node in this process on a fresh context."""
-
-    def __init__(self):
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-
-        self.rclpy = rclpy
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context)
-        self.node = rclpy.create_node("bench_gait_probe", context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-
-    def spin_until(self, predicate, timeout: float) -> bool:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if predicate():
-                return True
-            self.executor.spin_once(timeout_sec=0.01)
-        return bool(predicate())
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.rclpy.shutdown(context=self.context)
+def _close(graph) -> None:
+    problems = graph.stop_all()
+    graph.shutdown()
+    if problems:
+        raise RuntimeError("\n".join(problems))
 
 
-def stream(env: dict, rate_hz: float) -> list[dict]:
+def stream(rate_hz: float) -> list[dict]:
+    from harness import wait_until
     from sensor_msgs.msg import JointState
 
-    proc = _start_planner(env, {"gait.rate_hz": rate_hz})
-    probe = Probe()
+    graph = _graph()
     arrivals: list[float] = []
     try:
-        probe.node.create_subscription(
+        proc = graph.start("gait_planner", params={"gait.rate_hz": rate_hz})
+        graph.node.create_subscription(
             JointState,
             "/snake/joint_commands",
             lambda _m: arrivals.append(time.monotonic()),
             100,
             raw=True,
         )
-        if not probe.spin_until(lambda: len(arrivals) > 50, 30.0):
-            raise RuntimeError("no joint_commands from gait_planner")
+        wait_until(lambda: len(arrivals) > 50, 30.0, "joint_commands from gait_planner")
         arrivals.clear()
         cpu0 = _cpu_seconds(proc.pid)
-        probe.spin_until(lambda: False, WINDOW_S)
+        time.sleep(WINDOW_S)  # the measurement window, not a synchronisation
         cpu = _cpu_seconds(proc.pid) - cpu0
+        t = np.array(arrivals)
     finally:
-        probe.close()
-        _stop(proc)
-    t = np.array(arrivals)
+        _close(graph)
     gaps = np.diff(t)
     period = 1.0 / rate_hz
     rate = (len(t) - 1) / (t[-1] - t[0])
-    label = f"{rate_hz:g} Hz"
-    name = "gait_planner stream"
-    ref = f"target period {period * 1e3:g} ms"
+    label, name, ref = (
+        f"{rate_hz:g} Hz",
+        "gait_planner stream",
+        f"target period {period * 1e3:g} ms",
+    )
+    p50, p99 = np.percentile(gaps, 50), np.percentile(gaps, 99)
     return [
-        {
-            "benchmark": name,
-            "metric": f"received rate, {label}",
-            "value": rate,
-            "unit": "Hz",
-            "reference": f"target {rate_hz:g} Hz",
-            "ratio": rate / rate_hz,
-        },
-        {
-            "benchmark": name,
-            "metric": f"inter-arrival p50, {label}",
-            "value": float(np.percentile(gaps, 50)) * 1e3,
-            "unit": "ms",
-            "reference": ref,
-            "ratio": float(np.percentile(gaps, 50)) / period,
-        },
-        {
-            "benchmark": name,
-            "metric": f"inter-arrival p99, {label}",
-            "value": float(np.percentile(gaps, 99)) * 1e3,
-            "unit": "ms",
-            "reference": ref,
-            "ratio": float(np.percentile(gaps, 99)) / period,
-        },
-        {
-            "benchmark": name,
-            "metric": f"node CPU while idle-streaming, {label}",
-            "value": cpu / WINDOW_S * 100,
-            "unit": "% of a core",
-            "reference": "one core",
-            "ratio": cpu / WINDOW_S,
-        },
-    ]
+        _row(name, f"received rate, {label}", rate, "Hz", f"target {rate_hz:g} Hz", rate / rate_hz),
+        _row(name, f"inter-arrival p50, {label}", p50 * 1e3, "ms", ref, p50 / period),
+        _row(name, f"inter-arrival p99, {label}", p99 * 1e3, "ms", ref, p99 / period),
+        _row(name, f"node CPU streaming idle, {label}", cpu / WINDOW_S * 100, "% of a core",
+             "one core", cpu / WINDOW_S),
+    ]  # fmt: skip
 
 
-def goal_cpu(env: dict, rate_hz: float = 500.0, cycles: int = 5) -> list[dict]:
+def goal_cpu(rate_hz: float = 500.0, cycles: int = 5) -> list[dict]:
+    from harness import wait_until
     from rclpy.action import ActionClient
     from snake_gait.params import resolve_gait
     from snake_gait.plan import build_plan
@@ -143,37 +98,29 @@ def goal_cpu(env: dict, rate_hz: float = 500.0, cycles: int = 5) -> list[dict]:
 
     params = dict(FAST, **{"gait.rate_hz": rate_hz, "gait.closed_loop": False})
     plan = build_plan(resolve_gait(params))
-    proc = _start_planner(env, params)
-    probe = Probe()
+    graph = _graph()
     try:
-        client = ActionClient(probe.node, Locomote, "/snake/locomote")
-        if not probe.spin_until(client.server_is_ready, 30.0):
+        proc = graph.start("gait_planner", params=params)
+        client = ActionClient(graph.node, Locomote, "/snake/locomote")
+        if not client.wait_for_server(timeout_sec=30.0):
             raise RuntimeError("no locomote action server")
         sent = client.send_goal_async(Locomote.Goal(cycles=cycles))
-        probe.spin_until(sent.done, 10.0)
-        handle = sent.result()
+        wait_until(sent.done, 10.0, "the goal to be accepted")
         wall0, cpu0 = time.monotonic(), _cpu_seconds(proc.pid)
-        result = handle.get_result_async()
-        probe.spin_until(result.done, 60.0)
+        result = sent.result().get_result_async()
+        wait_until(result.done, 60.0, "the locomote result")
         wall, cpu = time.monotonic() - wall0, _cpu_seconds(proc.pid) - cpu0
-        if not result.done() or not result.result().result.success:
-            raise RuntimeError("the locomote goal did not succeed")
+        if not result.result().result.success:
+            raise RuntimeError(f"locomote failed: {result.result().result.message}")
         client.destroy()
     finally:
-        probe.close()
-        _stop(proc)
-    per_cycle = cpu / cycles
-    cycle_s = wall / cycles
+        _close(graph)
+    per_cycle, cycle_s = cpu / cycles, wall / cycles
+    reference = f"cycle duration {cycle_s:.2f} s (planned {plan.cycle_duration:.2f} s)"
     return [
-        {
-            "benchmark": "gait_planner goal",
-            "metric": f"node CPU per cycle, {rate_hz:g} Hz stream",
-            "value": per_cycle * 1e3,
-            "unit": "ms",
-            "reference": f"cycle duration {cycle_s:.2f} s (planned {plan.cycle_duration:.2f} s)",
-            "ratio": per_cycle / cycle_s,
-        },
-    ]
+        _row("gait_planner goal", f"node CPU per cycle, {rate_hz:g} Hz stream",
+             per_cycle * 1e3, "ms", reference, per_cycle / cycle_s),
+    ]  # fmt: skip
 
 
 def core_cpu(rate_hz: float = 500.0, repeats: int = 20) -> list[dict]:
@@ -189,35 +136,18 @@ def core_cpu(rate_hz: float = 500.0, repeats: int = 20) -> list[dict]:
     for _ in range(repeats):
         plan.sample_cycle(rate_hz)
     sample = (time.process_time() - start) / repeats
-    ref = f"paper robot's cycle {plan.cycle_duration:.2f} s"
+    ref, cycle = f"paper robot's cycle {plan.cycle_duration:.2f} s", plan.cycle_duration
     return [
-        {
-            "benchmark": "gait core",
-            "metric": "build_plan (concertina, triangular)",
-            "value": build * 1e3,
-            "unit": "ms",
-            "reference": ref,
-            "ratio": build / plan.cycle_duration,
-        },
-        {
-            "benchmark": "gait core",
-            "metric": f"sample one cycle at {rate_hz:g} Hz (vectorised)",
-            "value": sample * 1e3,
-            "unit": "ms",
-            "reference": ref,
-            "ratio": sample / plan.cycle_duration,
-        },
-    ]
+        _row("gait core", "build_plan (concertina, triangular)", build * 1e3, "ms", ref,
+             build / cycle),
+        _row("gait core", f"sample one cycle at {rate_hz:g} Hz (vectorised)", sample * 1e3,
+             "ms", ref, sample / cycle),
+    ]  # fmt: skip
 
 
 def run() -> list[dict]:
     from harness import claim_domain_id
 
-    env = dict(
-        os.environ, ROS_DOMAIN_ID=str(claim_domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST"
-    )
-    os.environ.update(env)
-    rows = stream(env, 100.0) + stream(env, 500.0)
-    rows += goal_cpu(env)
-    rows += core_cpu()
-    return rows
+    os.environ["ROS_DOMAIN_ID"] = str(claim_domain_id())
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    return stream(100.0) + stream(500.0) + goal_cpu() + core_cpu()
