@@ -16,8 +16,8 @@ def joint_command(names: Sequence[str], q: np.ndarray, qd: np.ndarray, stamp: Ti
     msg = JointState()
     msg.header.stamp = stamp
     msg.name = list(names)
-    msg.position = [float(v) for v in q]
-    msg.velocity = [float(v) for v in qd]
+    msg.position = np.asarray(q, float).tolist()
+    msg.velocity = np.asarray(qd, float).tolist()
     return msg
 
 

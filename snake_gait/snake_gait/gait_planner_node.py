@@ -180,6 +180,9 @@ class GaitPlannerNode(Node):
                 return
             running = self._run is not None and self._run.status == RUNNING
             self._plan = self._build(self._values, self._values["gait.pattern"], self._durations)
+            if self._hold.size != len(self._plan.joint_names):
+                self._hold = np.zeros(len(self._plan.joint_names))  # a new module count
+            self._hold = np.clip(self._hold, self._plan.lower, self._plan.upper)
         if "gait.rate_hz" in names and not running:
             self._start_timer()
 
@@ -210,52 +213,42 @@ class GaitPlannerNode(Node):
                 self._hold = np.clip(self._measured, self._plan.lower, self._plan.upper)
 
     def _tick(self) -> None:
+        now = self._now()
         stamp = self.get_clock().now().to_msg()
         with self._lock:
-            plan, run = self._plan, self._run
+            run = self._run
             if run is not None:
-                step = run.step(self._now(), self._measured)
-                if run.status != RUNNING:
-                    self._hold = run.hold.copy()
+                step = run.step(now, self._measured)
                 q, qd = step.q, step.qd
-                state = conversions.gait_state(
-                    stamp,
-                    run.plan.pattern if run.status == RUNNING else "",
-                    run.plan.anchor_curve,
-                    step.cycle if run.status == RUNNING else 0,
-                    step.phase if run.status == RUNNING else 0,
-                    len(run.plan.phases),
-                    step.progress,
-                    step.anchored if run.status == RUNNING else (False,) * len(step.anchored),
-                    run.plan.predicted_cycle_distance,
-                )
-            else:
+                if run.status != RUNNING:
+                    self._hold, self._run = run.hold.copy(), None  # the goal thread keeps its own
+            plan = self._plan if self._run is None else self._run.plan
+            if self._run is None:
                 q, qd = self._hold, np.zeros_like(self._hold)
-                state = conversions.gait_state(
+                fields = ("", 0, GaitState.PHASE_IDLE, 0.0, (False,) * plan.geometry.module_count)
+            else:
+                fields = (plan.pattern, step.cycle, step.phase, step.progress, step.anchored)
+        q = np.clip(q, plan.lower, plan.upper)  # last guard: never a setpoint outside the limits
+        self._commands.publish(conversions.joint_command(plan.joint_names, q, qd, stamp))
+        # gait_state at most STATE_RATE_HZ, and at once when the phase or cycle changes
+        key = (*fields[:3], plan.anchor_curve)
+        period = 1.0 / STATE_RATE_HZ
+        if key != self._state_key or not 0.0 <= now - self._state_time < period:
+            self._state_key, self._state_time = key, now
+            pattern, cycle, phase, progress, anchored = fields
+            self._state.publish(
+                conversions.gait_state(
                     stamp,
-                    "",
+                    pattern,
                     plan.anchor_curve,
-                    0,
-                    GaitState.PHASE_IDLE,
+                    cycle,
+                    phase,
                     len(plan.phases),
-                    0.0,
-                    (False,) * plan.geometry.module_count,
+                    progress,
+                    anchored,
                     plan.predicted_cycle_distance,
                 )
-            names = plan.joint_names if run is None else run.plan.joint_names
-            limits = (plan.lower, plan.upper) if run is None else (run.plan.lower, run.plan.upper)
-        q = np.clip(q, *limits)  # last guard: never a setpoint outside the limits
-        self._commands.publish(conversions.joint_command(names, q, qd, stamp))
-        # gait_state at most STATE_RATE_HZ, and at once when the phase or cycle changes
-        now = self._now()
-        key = (state.pattern, state.cycle, state.phase, state.anchor_curve)
-        if (
-            key != self._state_key
-            or now - self._state_time >= 1.0 / STATE_RATE_HZ
-            or now < self._state_time
-        ):
-            self._state_key, self._state_time = key, now
-            self._state.publish(state)
+            )
 
     # action and service ----------------------------------------------------------------
     def _on_goal(self, goal: Locomote.Goal) -> GoalResponse:
