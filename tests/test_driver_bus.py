@@ -17,6 +17,7 @@ pytestmark = pytest.mark.integration
 
 N = 8
 IDS = list(range(1, N + 1))
+MARGIN_S = 0.05
 SETPOINTS = [p.Setpoint(i, 0.2, 1.0, 0.01, 0.013) for i in IDS[:-1]] + [p.Setpoint(N)]
 
 
@@ -26,7 +27,8 @@ def emulated(graph, tmp_path):
     graph.start("bus_emulator", "--link", link, "--control", control, "--seed", "3", ros=False)
     wait_until(lambda: (tmp_path / "bus").exists() and (tmp_path / "emu.sock").exists(), 20, "pty")
     port = open_port(link, 1_000_000)
-    bus = Bus(port, BusTiming(), reply_margin_s=0.01, retries=2)
+    # A generous margin: these tests count faults, and a loaded CI machine must not add any.
+    bus = Bus(port, BusTiming(), reply_margin_s=MARGIN_S, retries=2)
     try:
         yield bus, EmulatorControl(control)
     finally:
@@ -99,7 +101,7 @@ def test_a_silent_module_costs_the_others_nothing(emulated):
 def test_late_replies_time_out_and_are_never_taken_for_later_ones(emulated):
     bus, emu = emulated
     bus.retries = 0
-    emu.faults(latency_ms=40.0)  # beyond the 10 ms margin
+    emu.faults(latency_ms=MARGIN_S * 3e3)  # well beyond the margin
     result = bus.cycle(SETPOINTS, IDS)
     assert set(result.missing) == set(IDS) and bus.stats.timeouts == N
     emu.faults(latency_ms=0.0)
@@ -161,3 +163,22 @@ def test_a_socket_url_reaches_the_same_bus(graph, tmp_path):
         stop.set()
         thread.join(5)
         server.close()
+
+
+def test_the_emulator_paces_bytes_at_its_baud_rate(graph, tmp_path):
+    """No cycle can come back sooner than its bytes take on the wire at 115200 baud."""
+    link = str(tmp_path / "bus")
+    graph.start("bus_emulator", "--link", link, "--baud", "115200", ros=False)
+    wait_until(lambda: (tmp_path / "bus").exists(), 20, "pty")
+    timing = BusTiming(baud=115_200)
+    port = open_port(link, 115_200)
+    try:
+        bus = Bus(port, timing, reply_margin_s=MARGIN_S)
+        # Setpoint frame + request + return delay + 8 slots, less the guard after the last.
+        floor = timing.cycle_time(N) - timing.guard_bytes * timing.byte_time
+        for _ in range(5):
+            result = bus.cycle(SETPOINTS, IDS)
+            assert result.missing == ()
+            assert result.rtt >= floor
+    finally:
+        port.close()

@@ -74,7 +74,8 @@ class Rig:
         )
         self.emulator.wait_for_output(r"/dev/pts/\d+", timeout=20)
         self.emu = EmulatorControl(self.control_path)
-        params = {"driver.port": self.link, "driver.command_timeout_s": 0.3}
+        # A long command timeout: a loaded machine must not make the test stream stale.
+        params = {"driver.port": self.link, "driver.command_timeout_s": 1.0}
         params.update(driver_params or {})
         self.driver = graph.start("bus_driver", params=params)
         graph.wait_for_service(f"{NODE}/change_state", ChangeState, timeout=20)
@@ -199,7 +200,7 @@ def test_bad_commands_are_refused_counted_and_never_sent(rig_factory):
 
 
 def test_stale_commands_hold_the_measured_position(rig_factory):
-    rig = rig_factory()
+    rig = rig_factory(**{"driver.command_timeout_s": 0.3})
     rig.activate()
     far = [1.2] * (N - 1)
     rig.commander.target = (far, [0.0] * (N - 1))
@@ -213,7 +214,6 @@ def test_stale_commands_hold_the_measured_position(rig_factory):
         5,
         "the hold setpoint",
     )
-    time.sleep(0)  # the module's own state is read through the control socket below
     hold = m["revolute_setpoint"]
     assert 0.4 < hold < 1.1
     wait_until(lambda: not rig.module(2)["watchdog_hold"], 2, "the driver feeding the watchdog")
