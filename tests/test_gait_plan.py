@@ -137,7 +137,10 @@ def run_cycles(plan, cycles=1, samples_per_phase=1, shapes=False):
 def independent_gain(values):
     L = values["robot.module_length"]
     D = values["pipe.diameter"] - values["robot.module_width"]
-    n = values["robot.module_count"] - 2 * values["gait.anchor_modules"]
+    n = (
+        values.get("gait.middle_modules")
+        or values["robot.module_count"] - 2 * values["gait.anchor_modules"]
+    )
     n -= n % 2
     return n * (L - math.sqrt(L * L - D * D) + values["gait.linear_protrusion"])
 
@@ -195,11 +198,12 @@ def test_concertina_advance_for_other_geometries(overrides):
 
 geometries = st.fixed_dictionaries(
     {
-        "robot.module_count": st.integers(5, 16),
         "gait.anchor_modules": st.integers(2, 4),
+        "middle": st.sampled_from((2, 4, 6)),
+        "extra": st.integers(0, 1),
         "robot.module_length": st.floats(0.06, 0.25),
         "robot.module_width": st.floats(0.02, 0.1),
-        "width_ratio": st.floats(0.05, 0.95),
+        "width_fraction": st.floats(0.05, 0.99),
         "robot.linear_stroke": st.floats(0.0, 0.08),
         "protrusion_ratio": st.floats(0.0, 1.0),
         "robot.revolute_limit": st.floats(0.6, 3.1),
@@ -209,15 +213,20 @@ geometries = st.fixed_dictionaries(
         "gait.anchor_preload": st.floats(0.0, 0.15),
         "gait.release_clearance": st.floats(0.0, 0.1),
         "gait.speed_scale": st.floats(0.1, 1.0),
-        "gait.pattern": st.sampled_from(("concertina", "concertina", "rectilinear")),
+        "gait.pattern": st.sampled_from(("concertina", "concertina", "concertina", "rectilinear")),
     }
 )
 
 
 def plan_or_skip(raw):
+    """Geometry drawn so that most examples can anchor: D/L below sin(limit / 2)."""
     raw = dict(raw)
     L = raw["robot.module_length"]
-    raw["pipe.diameter"] = raw["robot.module_width"] + raw.pop("width_ratio") * L
+    n, extra = raw.pop("middle"), raw.pop("extra")
+    raw["robot.module_count"] = 2 * raw["gait.anchor_modules"] + n + extra
+    raw["gait.middle_modules"] = n
+    ratio = raw.pop("width_fraction") * math.sin(raw["robot.revolute_limit"] / 2)
+    raw["pipe.diameter"] = raw["robot.module_width"] + ratio * L
     raw["gait.linear_protrusion"] = raw.pop("protrusion_ratio") * raw["robot.linear_stroke"]
     values = resolve_gait(raw)
     try:

@@ -107,7 +107,8 @@ class GaitPlannerNode(Node):
         self.get_logger().info(
             f"streaming joint_commands at {self._values['gait.rate_hz']:g} Hz "
             f"({self._plan.pattern}, {self._plan.anchor_curve}, predicted "
-            f"{self._plan.predicted_cycle_distance:.4f} m per cycle, "
+            f"{self._plan.predicted_cycle_distance:.4f} m per cycle, anchor fit error "
+            f"{self._plan.fit_error * 1e3:.1f} mm, "
             f"{'closed' if self._values['gait.closed_loop'] else 'open'} loop)"
         )
 
