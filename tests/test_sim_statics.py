@@ -45,11 +45,13 @@ def test_three_point_contact_forces_match_the_lever_rule(preload, voltage):
     assert y[0] == pytest.approx(half, abs=1e-6)
     assert y[1] == pytest.approx(-half, abs=1e-6)
     assert y[2] == pytest.approx(half, abs=1e-6)
+    # Walls act on the bodies' ends F_1, B_1, F_2, B_2, F_3, B_3; with the rods
+    # retracted B_1 = F_2 = P_1 and B_2 = F_3 = P_2.
     lam = snap.point_force
     assert lam[0] == pytest.approx(lam_end, rel=2e-3)
-    assert lam[2] == pytest.approx(lam_end, rel=2e-3)
-    assert lam[1] == pytest.approx(2 * lam_end, rel=2e-3)
-    assert lam[3] == pytest.approx(0.0, abs=1e-6)
+    assert lam[1] + lam[2] == pytest.approx(2 * lam_end, rel=2e-3)
+    assert lam[3] + lam[4] == pytest.approx(lam_end, rel=2e-3)
+    assert lam[5] == pytest.approx(0.0, abs=1e-6)
 
 
 def test_joint_torques_are_the_moments_of_the_wall_forces():
@@ -63,12 +65,13 @@ def test_joint_torques_are_the_moments_of_the_wall_forces():
     snap = settle(sim, np.diff(th), np.zeros(7))
     lam, side = snap.point_force, snap.point_side
     fy = -side * lam  # the +D/2 wall pushes towards -y
-    x = snap.points_x
+    x = snap.contact_x
     assert (lam > 0).sum() >= 3
     assert abs(fy.sum()) < 1e-3 * lam.max()
     assert abs(np.sum(x * fy)) < 1e-3 * lam.max()
-    for j in range(7):  # joint j+1 at P_{j+1}
-        moment = np.sum((x[: j + 1] - x[j + 1]) * fy[: j + 1])
+    for j in range(7):  # joint j+1 at P_{j+1}, behind the bodies of modules 1..j+1
+        ahead = slice(0, 2 * (j + 1))
+        moment = np.sum((x[ahead] - snap.points_x[j + 1]) * fy[ahead])
         # The servo turns the rear part with +tau and the front with -tau; the walls balance it.
         assert moment == pytest.approx(snap.joint_effort[j], abs=1e-3 * lam.max())
 

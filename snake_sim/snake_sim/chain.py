@@ -50,3 +50,35 @@ def lateral_jacobian(theta: np.ndarray, ell: np.ndarray) -> np.ndarray:
     j_idx = np.arange(1, n)[None, :]
     jac[:, 2:] = np.where(k_idx > j_idx, -(ck - cj), 0.0)
     return jac
+
+
+def contact_points(
+    head: tuple[float, float], theta0: float, q: np.ndarray, s: np.ndarray, length: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """x and y of the module bodies' ends F_1, B_1, F_2, B_2, .., F_N, B_N.
+
+    F_i = P_{i-1} is module i's front; B_i, a body length behind it, its rear.
+    The rod of linear joint i runs from B_i to P_i = F_{i+1} and, thinner than
+    the body, touches no wall: walls act on the bodies' ends only."""
+    px, py = points(head, theta0, q, s, length)
+    th = headings(theta0, q)
+    x = np.empty(2 * th.size)
+    y = np.empty(2 * th.size)
+    x[0::2], y[0::2] = px[:-1], py[:-1]
+    x[1::2] = px[:-1] - length * np.cos(th)
+    y[1::2] = py[:-1] - length * np.sin(th)
+    return x, y
+
+
+def contact_jacobian(theta: np.ndarray, ell: np.ndarray, length: float) -> np.ndarray:
+    """d y / d (y0, theta0, q_1..q_{N-1}) of contact_points(), shape (2N, N+1)."""
+    n = theta.size
+    jp = lateral_jacobian(theta, ell)
+    jac = np.empty((2 * n, n + 1))
+    jac[0::2] = jp[:-1]
+    # d theta_i / d z: 1 for theta0 and for q_j with j < i (0-based module i)
+    dtheta = np.zeros((n, n + 1))
+    dtheta[:, 1] = 1.0
+    dtheta[:, 2:] = np.tri(n, n - 1, k=-1)
+    jac[1::2] = jp[:-1] - (length * np.cos(theta))[:, None] * dtheta
+    return jac

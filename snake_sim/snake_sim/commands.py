@@ -9,6 +9,8 @@ import numpy as np
 
 from snake_sim.errors import CommandError
 
+LIMIT_TOLERANCE = 1e-9  # rad or m
+
 
 def validate(
     names: Sequence[str],
@@ -42,8 +44,10 @@ def validate(
         raise CommandError("not_finite", "a position is NaN or infinite")
     half = len(joint_names) // 2
     rev, lin = values[:half], values[half:]
-    if np.any(np.abs(rev) > revolute_limit):
+    # A setpoint on a limit computed in floating point may exceed it by rounding.
+    tol = LIMIT_TOLERANCE
+    if np.any(np.abs(rev) > revolute_limit + tol):
         raise CommandError("beyond_limits", f"revolute setpoint beyond +-{revolute_limit:.4f} rad")
-    if np.any(lin < 0.0) or np.any(lin > stroke):
+    if np.any(lin < -tol) or np.any(lin > stroke + tol):
         raise CommandError("beyond_limits", f"linear setpoint outside [0, {stroke}] m")
-    return rev, lin
+    return np.clip(rev, -revolute_limit, revolute_limit), np.clip(lin, 0.0, stroke)

@@ -3,7 +3,7 @@
 Position-controlled servos are stiff springs up to their torque limit: joint j
 exerts tau_j = clip(k (r_j - q_j), +-tau_max) towards its reference r_j. The
 body's lateral shape is the one that minimises the servos' elastic energy
-subject to |y_k| <= D/2 at every joint point; its Lagrange multipliers are the
+subject to |y| <= D/2 at both ends of every module body; its Lagrange multipliers are the
 wall normal forces, and the optimality conditions are exactly tau = J^T lambda
 with the rigid rows (y0, theta0) of J^T lambda ~ 0 (the walls' forces balance
 among themselves; the floor's lateral friction is not needed). The torque
@@ -35,8 +35,8 @@ class Lateral:
     y0: float
     theta0: float
     q: np.ndarray  # revolute positions after the walls
-    lam: np.ndarray  # (N+1,) lateral wall force at P_0..P_N, N (>= 0)
-    side: np.ndarray  # (N+1,) +1 touching the +D/2 wall, -1 the -D/2 wall, 0 free
+    lam: np.ndarray  # (2N,) lateral wall force at F_1, B_1, .., F_N, B_N, N (>= 0)
+    side: np.ndarray  # (2N,) +1 touching the +D/2 wall, -1 the -D/2 wall, 0 free
     torque: np.ndarray  # (N-1,) servo torque, N m
     active: list[int]  # active constraint ids (warm start of the next call)
 
@@ -54,7 +54,7 @@ def solve_lateral(
     active: list[int] | None = None,
     iterations: int = 2,
 ) -> Lateral:
-    n_points = q.size + 2
+    n_points = 2 * (q.size + 1)
     q = q.copy()
     rigid = np.array([RIGID_WEIGHT * stiffness / length**2, RIGID_WEIGHT * stiffness])
     active = list(active or [])
@@ -62,8 +62,8 @@ def solve_lateral(
     for _ in range(iterations):
         theta = chain.headings(theta0, q)
         ell = chain.segment_lengths(length, s)
-        _, y = chain.points((0.0, y0), theta0, q, s, length)
-        jac = chain.lateral_jacobian(theta, ell)
+        _, y = chain.contact_points((0.0, y0), theta0, q, s, length)
+        jac = chain.contact_jacobian(theta, ell, length)
         err = ref - q
         weight = np.full(q.size, stiffness)
         big = np.abs(err) * stiffness > tau_max
@@ -93,7 +93,9 @@ def _solve_equality(g, b, h_inv, dz_free, active):
         return dz_free.copy(), np.zeros(0)
     ga = g[active]
     m = (ga * h_inv) @ ga.T
-    m.flat[:: len(active) + 1] += 1e-12 * (np.trace(m) / len(active) + 1e-30)
+    # Coincident points (a retracted rod) give equal rows; the small ridge splits
+    # their force equally.
+    m.flat[:: len(active) + 1] += 1e-10 * (np.trace(m) / len(active) + 1e-30)
     rhs = ga @ dz_free - b[active]
     try:
         mu = np.linalg.solve(m, rhs)

@@ -108,8 +108,10 @@ class Snapshot:
     head_x: float
     points_x: np.ndarray
     points_y: np.ndarray
-    point_force: np.ndarray  # lateral wall force lambda at P_0..P_N
+    point_force: np.ndarray  # lateral wall force lambda at F_1, B_1, .., F_N, B_N
     point_side: np.ndarray  # +1 on the +D/2 wall, -1 on the -D/2 wall, 0 free
+    contact_x: np.ndarray  # F_1, B_1, .., F_N, B_N (module bodies' ends)
+    contact_y: np.ndarray
     current: np.ndarray
     overload: np.ndarray
     moving: np.ndarray
@@ -272,32 +274,30 @@ class SnakeSim:
 
     # pieces ----------------------------------------------------------------------
     def _relative_x(self, theta0, q, s):
-        px, py = chain.points((0.0, 0.0), theta0, q, s, self.config.module_length)
-        theta = chain.headings(theta0, q)
-        cx, _ = chain.centres(px, py, theta, self.config.module_length)
-        return px, cx
+        """x of the contact points and of the module centres, head front at 0."""
+        length = self.config.module_length
+        px, py = chain.points((0.0, 0.0), theta0, q, s, length)
+        cx, _ = chain.centres(px, py, chain.headings(theta0, q), length)
+        contact_x, _ = chain.contact_points((0.0, 0.0), theta0, q, s, length)
+        return contact_x, cx
 
     def _normals(self, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Support normal per module and wall normal per joint point (pipe.py's model)."""
+        """Support normal per module and wall normal per contact point (pipe.py's model)."""
         cfg = self.config
         n = cfg.module_count
         weight = np.full(n, cfg.module_mass * GRAVITY * math.cos(cfg.pipe.slope))
-        # Each module takes half of the lateral force at its two end points.
-        lateral = 0.5 * (lam[:-1] + lam[1:])
+        lateral = lam[0::2] + lam[1::2]
         support, wall = cfg.pipe.normal_forces(weight, lateral)
         ratio = np.divide(wall, lateral, out=np.ones(n), where=lateral > 0)
-        wall_point = np.zeros(n + 1)
-        wall_point[:-1] += 0.5 * lam[:-1] * ratio
-        wall_point[1:] += 0.5 * lam[1:] * ratio
-        return support, wall_point
+        return support, lam * np.repeat(ratio, 2)
 
     def _linear_forces(self, contact_force: np.ndarray, gravity: float) -> np.ndarray:
-        """Force each linear actuator carries: the external x-forces on the part ahead
-        of it (floor of modules 1..j, wall points P_0..P_{j-1}, their weight)."""
+        """Force each linear actuator carries: the external x-forces on the module
+        bodies ahead of it (floor and wall friction of modules 1..j, their weight)."""
         n = self.config.module_count
         floor, wall = contact_force[:n], contact_force[n:]
-        front = np.cumsum(floor)[:-1] + np.cumsum(wall)[:-2] + gravity * np.arange(1, n)
-        return -front
+        per_module = floor + wall[0::2] + wall[1::2]
+        return -(np.cumsum(per_module)[:-1] + gravity * np.arange(1, n))
 
     def _make_snapshot(self, rev_speed, lin_speed, torque, lin_force, solved, lin_over, runaway):
         cfg, st = self.config, self._state
@@ -306,6 +306,7 @@ class SnakeSim:
         px, py = chain.points(tuple(st.head), st.theta0, st.q, st.s, length)
         theta = chain.headings(st.theta0, st.q)
         cx, cy = chain.centres(px, py, theta, length)
+        kx, ky = chain.contact_points(tuple(st.head), st.theta0, st.q, st.s, length)
         if solved is None:
             zeros = np.zeros(n)
             contact, wall_n, support_n, friction, velocity = (
@@ -315,16 +316,16 @@ class SnakeSim:
                 zeros,
                 zeros,
             )
-            lam, side = np.zeros(n + 1), np.zeros(n + 1, int)
+            lam, side = np.zeros(2 * n), np.zeros(2 * n, int)
         else:
             lat, support_n, wall_point, bal = solved
             lam, side = lat.lam, lat.side
-            touching = np.abs(py) >= 0.5 * cfg.pipe.clearance - 1e-6
-            point_contact = (lat.lam > 1e-9) | touching
-            contact = point_contact[:-1] | point_contact[1:]
-            wall_n = 0.5 * (wall_point[:-1] + wall_point[1:])
+            touching = np.abs(ky) >= 0.5 * cfg.pipe.clearance - 1e-6
+            point_contact = (lam > 1e-9) | touching
+            contact = point_contact[0::2] | point_contact[1::2]
+            wall_n = wall_point[0::2] + wall_point[1::2]
             wall_f = bal.force[n:]
-            friction = bal.force[:n] + 0.5 * (wall_f[:-1] + wall_f[1:])
+            friction = bal.force[:n] + wall_f[0::2] + wall_f[1::2]
             velocity = bal.velocity[:n]
         lim = cfg.limits
         over = (np.abs(torque) >= lim.tau_max * (1 - 1e-6)) | lin_over
@@ -352,6 +353,8 @@ class SnakeSim:
             points_y=py,
             point_force=lam,
             point_side=side,
+            contact_x=kx,
+            contact_y=ky,
             current=actuators.module_currents(lim, torque, rev_speed, lin_force, lin_speed),
             overload=overload,
             moving=moving,

@@ -7,15 +7,20 @@ from snake_common.params import ParamSpec
 SIM = (
     ParamSpec(
         "sim.mode",
-        "realtime",
-        "realtime: wall-clock timer; fast: owns /clock",
-        choices=("realtime", "fast"),
+        "auto",
+        "realtime: wall-clock timer; fast: owns /clock, steps as fast as the graph keeps up; "
+        "auto: fast when use_sim_time is true",
+        choices=("auto", "realtime", "fast"),
     ),
     ParamSpec(
         "sim.rate_hz", 100.0, "model steps per second of (sim) time", "Hz", min=1.0, max=2000.0
     ),
     ParamSpec(
-        "sim.fast_rtf_cap", 0.0, "fast mode: maximum real-time factor, 0 = none", min=0.0, max=1e6
+        "sim.real_time_factor",
+        0.0,
+        "fast mode: maximum sim time per wall time, 0 = as fast as the graph keeps up",
+        min=0.0,
+        max=1e6,
     ),
     ParamSpec(
         "sim.lock_timeout",
@@ -25,6 +30,11 @@ SIM = (
         "s",
         min=0.0,
         max=10.0,
+    ),
+    ParamSpec(
+        "sim.wait_for_commands",
+        True,
+        "fast mode: sim time starts only once a joint_commands publisher exists",
     ),
     ParamSpec("sim.start_x", 0.0, "x of the head's front at reset", "m", min=-100.0, max=100.0),
     ParamSpec(

@@ -1,0 +1,273 @@
+"""kinematic_sim: the simulated robot behind bus_driver's topics (DESIGN.md).
+
+The subscriber only stores the latest joint command; a timer steps the model
+with a fixed time step and publishes everything of that step.
+
+realtime mode: a timer on the node's clock at sim.rate_hz, one step per tick.
+fast mode (sim.mode fast, or auto with use_sim_time): the node owns /clock.
+  A steady-clock timer steps as soon as the graph has caught up: after
+  publishing /clock = t it waits until a joint_commands stamped >= t has
+  arrived when one is due (the commander's period is gait.rate_hz), at most
+  sim.lock_timeout of wall time, never when nobody publishes joint_commands;
+  sim.real_time_factor > 0 caps the pace. Identical inputs give identical runs.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections import Counter
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState, Range
+from snake_common.params import SHARED, ParameterError
+from std_srvs.srv import Trigger
+from visualization_msgs.msg import MarkerArray
+
+from snake_common import ros_params
+from snake_msgs.msg import BodyState, ModuleStateArray
+from snake_sim import conversions
+from snake_sim.errors import CommandError, ConfigError
+from snake_sim.model import SimConfig, SnakeSim
+from snake_sim.settings import SIM
+
+NAME = "kinematic_sim"
+NAMESPACE = "/snake"
+SPECS = SHARED + SIM
+MARKER_PERIOD = 0.1  # s of sim time
+DIAGNOSTIC_PERIOD = 1.0  # s of sim time
+FAST_TICK = 0.0005  # s of wall time between checks of the step lock
+
+
+def _config_reason(values: dict) -> str | None:
+    try:
+        SimConfig.from_params({k: v for k, v in values.items() if k in NAMES})
+    except ConfigError as exc:
+        return str(exc)
+    return None
+
+
+NAMES = {s.name for s in SPECS}
+
+
+class KinematicSim(Node):
+    def __init__(self, **kwargs):
+        super().__init__(NAME, namespace=NAMESPACE, **kwargs)
+        self._values = ros_params.declare(self, SPECS, extra_check=_config_reason)
+        self.model = SnakeSim(self._build_config())
+        mode = self._values["sim.mode"]
+        use_sim_time = bool(self.get_parameter("use_sim_time").value)
+        self.fast = mode == "fast" or (mode == "auto" and use_sim_time)
+        self.dt = 1.0 / self._values["sim.rate_hz"]
+        self.clock_time = 0.0  # published /clock, monotonic across resets
+        self.steps = 0
+        self.rejected: Counter = Counter()
+        self.command_stamp: float | None = None  # sim time of the latest valid command
+        self.command_wall = time.monotonic()
+        self.waiting_since: float | None = None
+        self.wall_start = time.monotonic()
+        self.sim_start = 0.0
+        self.last_markers = -math.inf
+        self.last_diagnostics = -math.inf
+        self.holding = False
+
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.create_subscription(JointState, "joint_commands", self._on_command, reliable)
+        self.pub_joints = self.create_publisher(JointState, "joint_states", reliable)
+        self.pub_modules = self.create_publisher(ModuleStateArray, "module_states", reliable)
+        self.pub_range = self.create_publisher(Range, "head_range", reliable)
+        self.pub_body = self.create_publisher(BodyState, "body_state", reliable)
+        self.pub_markers = self.create_publisher(MarkerArray, "markers", reliable)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", reliable)
+        self.pub_clock = self.create_publisher(ClockMsg, "/clock", reliable) if self.fast else None
+        self.create_service(Trigger, "~/reset", self._on_reset)
+        if self.fast:
+            steady = Clock(clock_type=ClockType.STEADY_TIME)
+            self.timer = self.create_timer(FAST_TICK, self._fast_tick, clock=steady)
+            self._publish_clock()
+        else:
+            self.timer = self.create_timer(self.dt, self._realtime_tick)
+        self.get_logger().info(
+            f"kinematic_sim ready: {'fast' if self.fast else 'realtime'} mode, "
+            f"{self.model.config.module_count} modules, {self.model.config.pipe.shape} pipe, "
+            f"surface {self._values['pipe.surface']}, step {self.dt:.4g} s"
+        )
+
+    # configuration ----------------------------------------------------------------
+    def _build_config(self) -> SimConfig:
+        self._values = ros_params.current(self, SPECS)
+        return SimConfig.from_params(self._values)
+
+    def _on_reset(self, request, response):
+        try:
+            self.model.reset(config=self._build_config())
+        except ConfigError as exc:
+            response.success, response.message = False, str(exc)
+            return response
+        self.command_stamp = None
+        self.holding = False
+        cfg = self.model.config
+        response.success = True
+        response.message = (
+            f"reset: {cfg.module_count} modules straight at x = {cfg.start_x} m, "
+            f"{cfg.pipe.shape} pipe d = {cfg.pipe.diameter} m, slope {cfg.pipe.slope_deg} deg, "
+            f"surface {self._values['pipe.surface']} ({cfg.friction.model}), "
+            f"supply {cfg.limits.voltage} V"
+        )
+        self.get_logger().info(response.message)
+        self._publish_outputs(self._stamp())
+        return response
+
+    # input -------------------------------------------------------------------------
+    def _on_command(self, msg: JointState) -> None:
+        try:
+            self.model.set_command(*conversions.command_from_msg(msg))
+        except CommandError as exc:
+            self.rejected[exc.kind] += 1
+            self.get_logger().warning(
+                f"joint_commands rejected ({exc.kind}): {exc}; keeping the last setpoint",
+                throttle_duration_sec=1.0,
+            )
+            return
+        self.holding = False
+        self.command_stamp = conversions.seconds(msg.header.stamp)
+        self.command_wall = time.monotonic()
+
+    # stepping ----------------------------------------------------------------------
+    def _stamp(self):
+        if self.fast:
+            return conversions.time_msg(self.clock_time)
+        return self.get_clock().now().to_msg()
+
+    def _realtime_tick(self) -> None:
+        self._step()
+
+    def _fast_tick(self) -> None:
+        if not self._lock_released():
+            return
+        cap = self._values["sim.real_time_factor"]
+        if cap > 0:
+            wall = time.monotonic() - self.wall_start
+            if (self.clock_time + self.dt - self.sim_start) > cap * wall:
+                return
+        self._step()
+        self._publish_clock()
+
+    def _lock_released(self) -> bool:
+        """True when the commands for the current sim time are in (or none will come)."""
+        if self.count_publishers("joint_commands") == 0:
+            # Before any commander appears, time waits for the graph (sim.wait_for_commands).
+            return self.steps > 0 or not self._values["sim.wait_for_commands"]
+        period = 1.0 / self._values["gait.rate_hz"]
+        due = (
+            self.command_stamp is None
+            or self.clock_time >= self.command_stamp + period - 0.5 * self.dt
+        )
+        fresh = self.command_stamp is not None and self.command_stamp >= self.clock_time - 1e-9
+        if fresh or not due:
+            self.waiting_since = None
+            return True
+        now = time.monotonic()
+        if self.waiting_since is None:
+            self.waiting_since = now
+        if now - self.waiting_since >= self._values["sim.lock_timeout"]:
+            self.waiting_since = None
+            return True
+        return False
+
+    def _publish_clock(self) -> None:
+        self.pub_clock.publish(conversions.clock_msg(self.clock_time))
+
+    def _step(self) -> None:
+        timeout = self._values["sim.command_timeout"]
+        if timeout > 0 and not self.holding and self.command_stamp is not None:
+            age = (
+                self.clock_time - self.command_stamp
+                if self.fast
+                else time.monotonic() - self.command_wall
+            )
+            if age > timeout:
+                self.model.hold()
+                self.holding = True
+                self.get_logger().warning(
+                    f"joint_commands older than {timeout} s: holding position",
+                    throttle_duration_sec=5.0,
+                )
+        self.model.step(self.dt)
+        self.steps += 1
+        self.clock_time += self.dt
+        self._publish_outputs(self._stamp())
+
+    # output ------------------------------------------------------------------------
+    def _publish_outputs(self, stamp) -> None:
+        snap = self.model.snapshot
+        cfg = self.model.config
+        self.pub_joints.publish(conversions.joint_state_msg(snap, stamp))
+        self.pub_modules.publish(conversions.module_states_msg(snap, cfg, stamp, self.holding))
+        self.pub_range.publish(conversions.range_msg(self.model.range_reading(), cfg, stamp))
+        self.pub_body.publish(conversions.body_state_msg(snap, stamp))
+        t = self.clock_time
+        if t - self.last_markers >= MARKER_PERIOD - 1e-9:
+            self.last_markers = t
+            self.pub_markers.publish(conversions.markers_msg(snap, cfg, stamp))
+        if t - self.last_diagnostics >= DIAGNOSTIC_PERIOD - 1e-9:
+            self.last_diagnostics = t
+            self.pub_diag.publish(self._diagnostics(stamp, snap))
+
+    def _diagnostics(self, stamp, snap):
+        level, message = DiagnosticStatus.OK, "running"
+        if snap.runaway:
+            level, message = DiagnosticStatus.WARN, "friction cannot hold the robot: sliding"
+        elif sum(self.rejected.values()):
+            level, message = DiagnosticStatus.WARN, "joint commands rejected"
+        elif self.holding:
+            level, message = DiagnosticStatus.WARN, "commands stale: holding position"
+        wall = time.monotonic() - self.wall_start
+        values = {
+            "mode": "fast" if self.fast else "realtime",
+            "sim_time": f"{self.clock_time:.3f}",
+            "steps": self.steps,
+            "real_time_factor": f"{(self.clock_time - self.sim_start) / wall:.3f}"
+            if wall > 0
+            else "0",
+            "rejected_commands": sum(self.rejected.values()),
+            **{f"rejected_{kind}": count for kind, count in sorted(self.rejected.items())},
+            "overloaded_actuators": int(snap.overload.sum()),
+            "wall_contacts": int(snap.wall_contact.sum()),
+            "head_x": f"{snap.head_x:.4f}",
+            "supply_voltage": self.model.config.limits.voltage,
+            "pipe": f"{self.model.config.pipe.shape} d={self.model.config.pipe.diameter}",
+            "friction_model": self.model.config.friction.model,
+        }
+        return conversions.diagnostics_msg(stamp, f"{NAME}: model", level, message, values)
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = KinematicSim()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ConfigError, ParameterError, ParameterException) as exc:
+        print(f"{NAME}: error: {exc}", file=sys.stderr, flush=True)
+        code = 1
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    sys.exit(code)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,199 @@
+"""kinematic_sim as a process on real DDS: topics, commands, rejection, reset, fast mode."""
+
+import math
+import threading
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from harness import wait_until
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState, Range
+from snake_common.params import joint_names
+from std_srvs.srv import Trigger
+from visualization_msgs.msg import MarkerArray
+
+from snake_msgs.msg import BodyState, ModuleStateArray
+
+pytestmark = pytest.mark.integration
+
+NS = "/snake"
+NAMES = joint_names(8)
+
+
+def command(positions, stamp=None):
+    msg = JointState(name=list(NAMES), position=[float(p) for p in positions])
+    if stamp is not None:
+        msg.header.stamp = stamp
+    return msg
+
+
+def pose(lin1=0.0):
+    return [0.0] * 7 + [lin1] + [0.0] * 6
+
+
+def start(graph, **params):
+    proc = graph.start("kinematic_sim", params=params)
+    proc.wait_for_output(r"kinematic_sim ready", timeout=30)
+    graph.wait_for_topic(f"{NS}/joint_states", timeout=20)
+    return proc
+
+
+def diag_value(msg, key):
+    for status in msg.status:
+        for kv in status.values:
+            if kv.key == key:
+                return kv.value
+    return None
+
+
+def test_publishes_every_topic_of_the_robot(graph):
+    start(graph)
+    js = graph.wait_for_message(f"{NS}/joint_states", JointState, timeout=10)
+    assert list(js.name) == NAMES and len(js.position) == 14 and len(js.effort) == 14
+    ms = graph.wait_for_message(f"{NS}/module_states", ModuleStateArray, timeout=10)
+    assert [m.id for m in ms.modules] == list(range(1, 9))
+    assert all(m.supply_voltage == pytest.approx(8.0) for m in ms.modules)
+    rng = graph.wait_for_message(f"{NS}/head_range", Range, timeout=10)
+    assert rng.radiation_type == Range.INFRARED and rng.max_range > rng.min_range
+    # The default pipe end at 2 m is beyond the 0.8 m range: nothing detected (REP 117).
+    assert math.isinf(rng.range) and rng.range > 0
+    body = graph.wait_for_message(f"{NS}/body_state", BodyState, timeout=10)
+    assert body.header.frame_id == "pipe" and len(body.module_positions) == 8
+    assert body.head_x == pytest.approx(0.0, abs=1e-9)
+    markers = graph.wait_for_message(f"{NS}/markers", MarkerArray, timeout=10)
+    assert sum(m.ns == "modules" for m in markers.markers) == 8
+    assert all(m.header.frame_id == "pipe" for m in markers.markers)
+    diag = graph.wait_for_message("/diagnostics", DiagnosticArray, timeout=10)
+    assert diag_value(diag, "mode") == "realtime"
+
+
+def test_a_linear_command_moves_the_head_and_range_follows(graph):
+    start(graph, **{"sim.obstacle_x": 0.5, "sim.range_noise": 0.0})
+    pub = graph.node.create_publisher(JointState, f"{NS}/joint_commands", 10)
+    graph.wait_for_topic(f"{NS}/joint_commands")
+    wait_until(lambda: graph.node.count_subscribers(f"{NS}/joint_commands") > 0, 10, "sub")
+    pub.publish(command(pose(0.03)))
+    # Dry floor: the head module (1) slides, the seven behind hold; 0.03 m at 17 mm/s.
+    body = graph.wait_for_message(
+        f"{NS}/body_state", BodyState, lambda m: m.head_x > 0.03 - 1e-9, timeout=15
+    )
+    assert body.head_x == pytest.approx(0.03, abs=1e-6)
+    rng = graph.wait_for_message(
+        f"{NS}/head_range", Range, lambda m: abs(m.range - 0.47) < 1e-6, timeout=10
+    )
+    assert rng.range == pytest.approx(0.5 - 0.03, abs=1e-6)
+
+
+@pytest.mark.parametrize(
+    "bad, kind",
+    [
+        (JointState(name=list(NAMES), position=[math.nan] * 14), "not_finite"),
+        (JointState(name=[*NAMES[:-1], "lin_99"], position=[0.0] * 14), "unknown_joint"),
+        (JointState(name=NAMES[:-1], position=[0.0] * 13), "missing_joint"),
+        (JointState(name=list(NAMES), position=[0.0] * 13), "length_mismatch"),
+        (JointState(name=list(NAMES), position=[0.0] * 7 + [0.2] + [0.0] * 6), "beyond_limits"),
+        (JointState(name=list(NAMES), position=[2.0] + [0.0] * 13), "beyond_limits"),
+    ],
+)
+def test_bad_commands_are_rejected_counted_and_change_nothing(graph, bad, kind):
+    proc = start(graph)
+    pub = graph.node.create_publisher(JointState, f"{NS}/joint_commands", 10)
+    wait_until(lambda: graph.node.count_subscribers(f"{NS}/joint_commands") > 0, 10, "sub")
+    pub.publish(command(pose(0.01)))
+    graph.wait_for_message(
+        f"{NS}/module_states",
+        ModuleStateArray,
+        lambda m: abs(m.modules[0].linear_setpoint - 0.01) < 1e-12,
+        timeout=10,
+    )
+    pub.publish(bad)
+    diag = graph.wait_for_message(
+        "/diagnostics",
+        DiagnosticArray,
+        lambda m: diag_value(m, f"rejected_{kind}") == "1",
+        timeout=10,
+    )
+    assert diag.status[0].level == b"\x01"  # WARN
+    proc.wait_for_output(rf"joint_commands rejected \({kind}\)", timeout=5)
+    states = graph.collect(f"{NS}/module_states", ModuleStateArray, 3, timeout=10)
+    for s in states:
+        assert s.modules[0].linear_setpoint == pytest.approx(0.01)
+        assert all(m.revolute_setpoint == 0.0 for m in s.modules)
+
+
+def set_params(graph, values):
+    req = SetParameters.Request()
+    for name, value in values.items():
+        if isinstance(value, str):
+            v = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
+        else:
+            v = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=float(value))
+        req.parameters.append(Parameter(name=name, value=v))
+    return graph.call(f"{NS}/kinematic_sim/set_parameters", SetParameters, req)
+
+
+def test_reset_restores_the_start_pose_and_applies_pipe_and_surface(graph):
+    start(graph)
+    pub = graph.node.create_publisher(JointState, f"{NS}/joint_commands", 10)
+    wait_until(lambda: graph.node.count_subscribers(f"{NS}/joint_commands") > 0, 10, "sub")
+    pub.publish(command(pose(0.01)))
+    graph.wait_for_message(f"{NS}/body_state", BodyState, lambda m: m.head_x > 0.0099)
+    result = set_params(graph, {"pipe.surface": "oil", "pipe.slope_deg": 5.0})
+    assert all(r.successful for r in result.results)
+    refused = set_params(graph, {"pipe.diameter": 0.05})  # a 0.08 m module cannot fit
+    assert not refused.results[0].successful
+    response = graph.call(f"{NS}/kinematic_sim/reset", Trigger, timeout=10)
+    assert response.success, response.message
+    assert "oil" in response.message and "viscous" in response.message
+    assert "slope 5.0" in response.message
+    body = graph.wait_for_message(f"{NS}/body_state", BodyState, timeout=10)
+    # Straight again at the start; the old command is gone, so it stays there.
+    graph.collect(f"{NS}/body_state", BodyState, 5)
+    body = graph.wait_for_message(f"{NS}/body_state", BodyState, timeout=10)
+    assert body.head_x == pytest.approx(0.0, abs=1e-9)
+
+
+def lockstep_run(graph, ramp_s=2.0, total_s=2.5, label="sim"):
+    """Fast mode: command lin_1 along a ramp, one command per /clock tick stamped with
+    it (the commander the step lock waits for); return body_state head_x per stamp."""
+    pub = graph.node.create_publisher(JointState, f"{NS}/joint_commands", 10)
+    heads: dict[int, float] = {}
+    lock = threading.Lock()
+
+    def on_clock(msg):
+        t = msg.clock.sec + 1e-9 * msg.clock.nanosec
+        pub.publish(command(pose(0.03 * min(t / ramp_s, 1.0)), stamp=msg.clock))
+
+    def on_body(msg):
+        with lock:
+            heads[msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec] = msg.head_x
+
+    subs = [
+        graph.node.create_subscription(Clock, "/clock", on_clock, 10),
+        graph.node.create_subscription(BodyState, f"{NS}/body_state", on_body, 100),
+    ]
+    # The sim's time stands still until a joint_commands publisher exists (ours).
+    graph.start("kinematic_sim", params={"use_sim_time": True}, name=label)
+    wait_until(lambda: len(heads) and max(heads) >= total_s * 1e9, 60, "the run to finish")
+    for s in subs:
+        graph.node.destroy_subscription(s)
+    graph.node.destroy_publisher(pub)
+    graph.processes[-1].stop()
+    with lock:
+        return dict(heads)
+
+
+def test_fast_mode_owns_clock_and_repeats_runs_within_one_percent(graph):
+    first = lockstep_run(graph, label="sim_a")
+    second = lockstep_run(graph, label="sim_b")
+    common = sorted(set(first) & set(second))
+    assert len(common) >= 200  # of 250 steps in 2.5 s at 100 Hz, seen in both runs
+    for stamp in common:
+        a, b = first[stamp], second[stamp]
+        assert abs(a - b) <= 0.01 * max(abs(a), 1e-3), stamp
+    # The step lock applied each command at its own step: the head followed the ramp
+    # (15 mm/s, below the actuator's 17 mm/s at 8 V) to its end.
+    end = first[common[-1]]
+    assert end == pytest.approx(0.03, abs=1e-6)
