@@ -1,0 +1,132 @@
+"""Surfaces and slopes: whether static modules hold or slide is decided by the balance.
+
+The gaits are snake_gait's plans. Every expected outcome is computed here from
+the friction presets and the statics of the phase (capacity of the static
+modules against the resistance of the moving one), not taken from a run.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from snake_common.params import resolve
+from snake_gait.plan import build_plan
+from snake_sim.friction import PRESETS
+from snake_sim.model import GRAVITY, SimConfig, SnakeSim
+
+DT = 0.02
+
+
+def run_plan(over, cycles=1, watch=None):
+    """Drive the sim with the plan of `over`; return (head advance per cycle, min velocity
+    of a module the plan holds static, per-phase displacement of module `watch`)."""
+    plan = build_plan(resolve(over))
+    sim = SnakeSim(SimConfig.from_params(over))
+    names = list(plan.joint_names)
+    approach = plan.transition(np.zeros(len(names)))
+    t = 0.0
+    while t < approach.duration + 0.5:
+        t += DT
+        sim.set_command(names, list(np.ravel(approach.sample(t)[0])))
+        sim.step(DT)
+    start = sim.snapshot.head_x
+    back = 0.0
+    moves = []
+    for _ in range(cycles):
+        for phase in plan.phases:
+            before = sim.snapshot.module_x.copy()
+            static = ~np.array(phase.anchored) if watch is None else None
+            t = 0.0
+            while t < phase.duration - 1e-9:
+                t = min(t + DT, phase.duration)
+                sim.set_command(names, list(np.ravel(phase.sample(t)[0])))
+                snap = sim.step(DT)
+                if static is not None:
+                    held = np.array(phase.anchored)
+                    if held.any():
+                        back = min(back, float(snap.velocity[held].min()))
+            moves.append(sim.snapshot.module_x - before)
+    return (sim.snapshot.head_x - start) / cycles, back, moves, plan
+
+
+def rectilinear(surface, slope=0.0):
+    return {
+        "gait.pattern": "rectilinear",
+        "gait.linear_protrusion": 0.04,
+        "pipe.surface": surface,
+        "pipe.slope_deg": slope,
+    }
+
+
+def static_group_holds(surface, slope, peak_speed, n=8):
+    """One module slides forward at up to peak_speed; the other n - 1 stand. They hold if
+    their static capacity beats its resistance plus their own weight down the slope."""
+    law = PRESETS[surface]
+    a = math.radians(slope)
+    w = 0.271 * GRAVITY
+    resistance = law.sliding_coefficient(np.array([peak_speed]))[0] * w * math.cos(a)
+    resistance += w * math.sin(a)
+    capacity = (n - 1) * w * (law.static_coefficient() * math.cos(a) - math.sin(a))
+    return capacity >= resistance
+
+
+def peak_linear_speed(plan, cfg):
+    t = np.linspace(0.0, plan.cycle_duration, 4001)
+    _, qd, _ = plan.sample(t)
+    return min(float(np.abs(qd[:, 7:]).max()), cfg.limits.speed_max)
+
+
+@pytest.mark.parametrize("surface", ["dry", "oil", "lubricant"])
+@pytest.mark.parametrize("slope", [0.0, 5.0, 8.0])
+def test_rectilinear_static_modules_slide_back_exactly_when_the_balance_says(surface, slope):
+    over = rectilinear(surface, slope)
+    plan = build_plan(resolve(over))
+    cfg = SimConfig.from_params(over)
+    a = math.radians(slope)
+    if PRESETS[surface].static_coefficient() < math.tan(a):
+        pytest.skip("the whole robot slides down standing still (tan(slope) > mu_static)")
+    holds = static_group_holds(surface, slope, peak_linear_speed(plan, cfg))
+    advance, back, _, _ = run_plan(over)
+    if holds:
+        assert advance == pytest.approx(0.04, rel=1e-6)
+        assert back > -1e-9
+    else:
+        assert advance < 0.04 * (1 - 1e-3)
+        assert back < 0.0
+
+
+def test_slippery_surfaces_lose_distance_on_a_slope_where_dry_holds():
+    """The paper's observation (oil and lubricant travel less than dry in rectilinear
+    locomotion, by sliding backward) appears where the statics predicts it."""
+    slope = 5.0
+    advances = {s: run_plan(rectilinear(s, slope))[0] for s in ("dry", "oil")}
+    assert advances["dry"] == pytest.approx(0.04, rel=1e-6)
+    assert advances["oil"] < advances["dry"]
+
+
+def concertina_on_slope(slope, voltage, surface="dry"):
+    return {
+        "pipe.slope_deg": slope,
+        "supply_voltage": voltage,
+        "pipe.surface": surface,
+        "gait.linear_protrusion": 0.05,
+    }
+
+
+def rear_anchor_slip(slope, voltage):
+    """Displacement of the tail (anchored in 'push') while the front pushes forward."""
+    _, _, moves, plan = run_plan(concertina_on_slope(slope, voltage), watch=7)
+    push = next(i for i, p in enumerate(plan.phases) if p.name == "push")
+    return float(moves[push][-1])
+
+
+def test_anchor_slips_on_a_steep_slope_and_less_at_higher_voltage():
+    # 1 um: far below the paper's image correlation resolution (1/6 mm).
+    assert rear_anchor_slip(0.0, 4.0) == pytest.approx(0.0, abs=1e-6)
+    slips = {v: [rear_anchor_slip(s, v) for s in (10.0, 20.0, 30.0, 40.0)] for v in (4.0, 8.0)}
+    # Steep enough, the anchor slides down (negative x) at the lower voltage...
+    assert min(slips[4.0]) < -1e-3
+    # ... and at every slope it slips no more with the stronger servos.
+    for low, high in zip(slips[4.0], slips[8.0], strict=True):
+        assert high >= low - 1e-9
+    assert sum(slips[8.0]) > sum(slips[4.0])
