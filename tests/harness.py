@@ -10,7 +10,6 @@
 
 from __future__ import annotations
 
-import fcntl
 import os
 import re
 import shutil
@@ -23,11 +22,19 @@ from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-DOMAIN_LOCK_DIR = Path(tempfile.gettempdir()) / "snake-ros-domains"
-# 0 is the default everyone else uses; 101 is the highest id whose ports stay
-# below the ephemeral range on Linux.
-DOMAIN_IDS = range(1, 102)
-_held_locks: dict[int, Any] = {}
+from snake_common.domains import claim_domain_id, release_domain_id
+from snake_common.node_args import format_param, ros_arguments
+
+__all__ = [
+    "Graph",
+    "HarnessError",
+    "NodeProcess",
+    "claim_domain_id",
+    "format_param",
+    "release_domain_id",
+    "ros_arguments",
+    "wait_until",
+]
 
 
 class HarnessError(AssertionError):
@@ -50,56 +57,6 @@ def wait_until(
             text = message() if callable(message) else message
             raise HarnessError(f"timed out after {timeout:.1f} s waiting for {text}")
         time.sleep(interval)
-
-
-def claim_domain_id() -> int:
-    """Hold a ROS_DOMAIN_ID for the life of this process and return it."""
-    DOMAIN_LOCK_DIR.mkdir(parents=True, exist_ok=True)
-    ids = list(DOMAIN_IDS)
-    start = os.getpid() % len(ids)
-    for domain in ids[start:] + ids[:start]:
-        if domain in _held_locks:
-            continue
-        handle = open(DOMAIN_LOCK_DIR / f"{domain}.lock", "w")  # noqa: SIM115 - held open
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            handle.close()
-            continue
-        handle.write(str(os.getpid()))
-        handle.flush()
-        _held_locks[domain] = handle
-        return domain
-    raise HarnessError("no free ROS_DOMAIN_ID: every id 1-101 is held by another session")
-
-
-def ros_arguments(
-    params: Mapping[str, Any] | None = None,
-    ros_args: Iterable[str] = (),
-    name: str | None = None,
-    namespace: str | None = None,
-) -> list[str]:
-    """`--ros-args ...` for a node: parameters as -p name:=value, remaps, name."""
-    out: list[str] = []
-    for key, value in (params or {}).items():
-        out += ["-p", f"{key}:={format_param(value)}"]
-    if name:
-        out += ["-r", f"__node:={name}"]
-    if namespace:
-        out += ["-r", f"__ns:={namespace}"]
-    out += list(ros_args)
-    return ["--ros-args", *out] if out else []
-
-
-def format_param(value: Any) -> str:
-    """A value in the YAML form rcl's `-p name:=value` parses."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return f"'{value}'" if value == "" or re.fullmatch(r"[-+.\d]+|true|false", value) else value
-    if isinstance(value, (list, tuple)):
-        return "[" + ",".join(format_param(v) for v in value) + "]"
-    return repr(value)
 
 
 class NodeProcess:

@@ -143,3 +143,26 @@ def test_declared_parameters_carry_descriptors_and_refuse_bad_changes(node):
 
     accepted = node.set_parameters([Parameter("pipe.diameter", value=0.2)])[0]
     assert accepted.successful and node.get_parameter("pipe.diameter").value == 0.2
+
+
+@given(
+    st.one_of(
+        st.booleans(),
+        st.integers(-(10**6), 10**6),
+        st.floats(allow_infinity=False, width=64),
+        st.text(
+            st.characters(whitelist_categories=("L", "N"), whitelist_characters="._-"), max_size=12
+        ),
+    )
+)
+def test_format_param_reads_back_as_the_same_value_and_type(value):
+    import yaml
+    from snake_common.node_args import format_param
+
+    parsed = yaml.safe_load(format_param(value))
+    if isinstance(value, str) and value == "":
+        assert parsed == ""
+    elif isinstance(value, float) and math.isnan(value):
+        assert math.isnan(parsed)
+    else:
+        assert parsed == value and type(parsed) is type(value)

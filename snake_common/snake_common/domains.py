@@ -1,0 +1,53 @@
+"""ROS_DOMAIN_IDs held exclusively by one process on this machine.
+
+Tests, benchmarks and experiment runs each start their own node graph; an
+flock'ed file per id keeps two of them from ever sharing a domain, also across
+concurrent sessions, and the lock goes away with the process that held it.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import tempfile
+from pathlib import Path
+from typing import IO
+
+LOCK_DIR = Path(tempfile.gettempdir()) / "snake-ros-domains"
+# 0 is everyone's default; 101 is the highest id whose DDS ports stay below
+# Linux's ephemeral port range.
+DOMAIN_IDS = range(1, 102)
+_held: dict[int, IO[str]] = {}
+
+
+class NoFreeDomainError(RuntimeError):
+    """Every domain id is held by another process."""
+
+
+def claim_domain_id() -> int:
+    """Hold a free ROS_DOMAIN_ID for the life of this process (or until released)."""
+    LOCK_DIR.mkdir(parents=True, exist_ok=True)
+    ids = list(DOMAIN_IDS)
+    start = os.getpid() % len(ids)
+    for domain in ids[start:] + ids[:start]:
+        if domain in _held:
+            continue
+        handle = open(LOCK_DIR / f"{domain}.lock", "w")  # noqa: SIM115 - held while claimed
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.close()
+            continue
+        handle.write(str(os.getpid()))
+        handle.flush()
+        _held[domain] = handle
+        return domain
+    raise NoFreeDomainError(
+        f"no free ROS_DOMAIN_ID in {DOMAIN_IDS.start}-{DOMAIN_IDS.stop - 1}: all are held"
+    )
+
+
+def release_domain_id(domain: int) -> None:
+    handle = _held.pop(domain, None)
+    if handle is not None:
+        handle.close()
