@@ -26,7 +26,7 @@ from snake_record.schema import DefinitionSource
 
 TRIAL_S = 1.5
 SMALL_RATES = [1000, 2000, 4000, 8000, 16000]
-BIG_RATES = [50, 100, 200, 400, 800]
+BIG_RATES = [100, 200, 400, 800, 1600]
 BIG_BYTES = 100_000
 
 
@@ -189,6 +189,7 @@ def zero_loss_rate(graph: Graph, tmp: Path, msg, topic: str, rates: list[int]) -
         graph.spin_until(lambda c=count: written[0] >= c, 10)
         call(graph, "/snake/recorder/stop")
         recorded = sum(1 for _ in read_messages(bag))
+        shutil.rmtree(bag, ignore_errors=True)  # up to a few hundred MB per trial
         if recorded < count:
             break  # the recorder lost messages at this rate
         best = achieved
@@ -225,7 +226,10 @@ def player_timing(graph: Graph, tmp: Path) -> tuple[float, float]:
     graph.spin_until(lambda: len(arrivals) >= count or proc.poll() is not None, 30)
     graph.spin_until(lambda: len(arrivals) >= count, 5)
     t = np.array(arrivals[:count], dtype=np.int64)
-    errors = np.abs((t - t[0]) - np.arange(len(t)) * period) / 1e9
+    # Offsets against the schedule, anchored at their median: the first sample may wait for
+    # the reader's side of the DDS match, which is discovery, not the player's timing.
+    offsets = t - np.arange(len(t)) * period
+    errors = np.abs(offsets - np.median(offsets)) / 1e9
     return float(np.median(errors)), float(np.percentile(errors, 99))
 
 
@@ -235,17 +239,27 @@ def run() -> list[dict]:
     try:
         small = cdr_size(joint_state())
         big = cdr_size(big_message())
-        raw_small = raw_mcap_rate(small, 100_000, tmp)
-        raw_big = raw_mcap_rate(big, 1000, tmp)
-        core_small = bag_writer_rate(small, 100_000, tmp, "sensor_msgs/msg/JointState")
-        core_big = bag_writer_rate(big, 1000, tmp, "std_msgs/msg/UInt8MultiArray")
-        ref = "raw mcap Writer (zstd), same payload, same run"
+        # Raw and ours alternate, 5 pairs; medians: the machine is shared and load varies.
+        pairs = {"small": [], "big": []}
+        for _ in range(5):
+            pairs["small"].append((
+                raw_mcap_rate(small, 50_000, tmp),
+                bag_writer_rate(small, 50_000, tmp, "sensor_msgs/msg/JointState"),
+            ))  # fmt: skip
+            pairs["big"].append((
+                raw_mcap_rate(big, 500, tmp),
+                bag_writer_rate(big, 500, tmp, "std_msgs/msg/UInt8MultiArray"),
+            ))  # fmt: skip
+        med = {k: np.median(np.array(v), axis=0) for k, v in pairs.items()}
+        (raw_small, core_small), (raw_big, core_big) = med["small"], med["big"]
+        ratio = {k: float(np.median([c / r for r, c in v])) for k, v in pairs.items()}
+        ref = "raw mcap Writer (zstd), same payload, median of 5 alternating pairs"
         rows += [
             {"benchmark": "record.core", "metric": f"BagWriter JointState ({len(small)} B)",
-             "value": core_small, "unit": "msg/s", "reference": ref,
-             "ratio": core_small / raw_small},
+             "value": float(core_small), "unit": "msg/s", "reference": ref,
+             "ratio": ratio["small"]},
             {"benchmark": "record.core", "metric": "BagWriter 100 kB",
-             "value": core_big, "unit": "msg/s", "reference": ref, "ratio": core_big / raw_big},
+             "value": float(core_big), "unit": "msg/s", "reference": ref, "ratio": ratio["big"]},
         ]  # fmt: skip
         graph = Graph()
         try:
@@ -259,14 +273,14 @@ def run() -> list[dict]:
             {"benchmark": "record.recorder", "metric": "zero-loss rate, JointState",
              "value": rec_small, "unit": "msg/s",
              "reference": ref_rec + ",".join(map(str, SMALL_RATES)),
-             "ratio": rec_small / raw_small},
+             "ratio": float(rec_small / raw_small)},
             {"benchmark": "record.recorder", "metric": "zero-loss rate, 100 kB",
              "value": rec_big, "unit": "msg/s",
-             "reference": ref_rec + ",".join(map(str, BIG_RATES)), "ratio": rec_big / raw_big},
+             "reference": ref_rec + ",".join(map(str, BIG_RATES)), "ratio": float(rec_big / raw_big)},
             {"benchmark": "record.player", "metric": "timing error, median", "value": median * 1e3,
-             "unit": "ms", "reference": "10 ms message period", "ratio": median / 0.01},
+             "unit": "ms", "reference": "10 ms message period (arrival vs schedule)", "ratio": median / 0.01},
             {"benchmark": "record.player", "metric": "timing error, p99", "value": p99 * 1e3,
-             "unit": "ms", "reference": "10 ms message period", "ratio": p99 / 0.01},
+             "unit": "ms", "reference": "10 ms message period (arrival vs schedule)", "ratio": p99 / 0.01},
         ]  # fmt: skip
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
