@@ -22,7 +22,7 @@ from snake_analysis import analyses, experiments
 from snake_analysis.processes import ProcessError, claim_domain_id
 from snake_analysis.recording import RecordingError
 from snake_analysis.results import write_summary
-from snake_analysis.runner import Progress, RunSpec, experiment_params, run_graph
+from snake_analysis.runner import Progress, RunSpec, experiment_params, known_specs, run_graph
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 KINDS = analyses.KINDS
@@ -91,7 +91,7 @@ def analyze_parser() -> argparse.ArgumentParser:
 def user_params(assignments: Sequence[str]) -> dict:
     """--param NAME:=VALUE list -> validated {name: value} (only what the user set)."""
     raw = dict(parse_assignment(a) for a in assignments)
-    values = resolve(raw)
+    values = resolve(raw, known_specs())
     return {name: values[name] for name in raw}
 
 
@@ -177,7 +177,7 @@ def build_runs(args, params: dict, progress: Progress) -> list[RunSpec]:
         # gait_planner idles here; rectilinear is the pattern that fits four modules.
         fixed = {"robot.module_count": experiments.FRICTION_MODULES, "gait.pattern": "rectilinear"}
         p = experiment_params(params, fixed)
-        values = resolve(p)
+        values = resolve(p, known_specs())
         profile = experiments.FrictionProfile.build(
             [s * 1e-3 for s in args.speeds], values["robot.linear_stroke"]
         )

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from snake_common.params import resolve
+from snake_common.params import SHARED, resolve
 
 from snake_analysis.processes import NodeProcess, ProcessError, ros_args, wait_for
 
@@ -71,6 +71,16 @@ class Progress:
             self._last.pop(label, None)
             self.stream.write(("\r\033[K" if self.tty else "") + f"[{label}] {text}\n")
             self.stream.flush()
+
+
+def known_specs() -> tuple:
+    """DESIGN.md's table plus the gait's and the sim's own parameters (gait.*, sim.*)."""
+    from snake_gait.params import ALL_SPECS as GAIT_SPECS
+    from snake_sim.settings import SIM as SIM_SPECS
+
+    names = {s.name for s in SHARED}
+    extra = [s for s in (*GAIT_SPECS, *SIM_SPECS) if s.name not in names]
+    return (*SHARED, *extra)
 
 
 def node_env(domain_id: int) -> dict[str, str]:
@@ -156,7 +166,7 @@ def run_graph(
     if not (bag / "metadata.yaml").exists():
         raise ProcessError(f"{spec.name}: the recorder left no bag at {bag}")
     # The full parameter set of the run (defaults included), not only what was set.
-    store_parameters(bag, resolve(spec.params), spec.condition or None)
+    store_parameters(bag, resolve(spec.params, known_specs()), spec.condition or None)
     return bag
 
 
@@ -179,6 +189,14 @@ def _settle(client, procs, sim_seconds: float = 0.3, timeout: float = 10.0) -> N
         time.sleep(0.2)  # a gait_planner that stops publishing when idle: give DDS a moment
 
 
+# Settings every experiment starts the graph with (the user's --param overrides).
+# gait.closed_loop: the paper's MATLAB runs timed the phases; gait_planner's closed
+# loop waits for every joint to reach its phase end, which a pressed anchor never
+# does in kinematic_sim (the walls stop the servos short of the preload by
+# design), so with it the first approach times out.
+GRAPH_DEFAULTS: dict[str, Any] = {"gait.closed_loop": False}
+
+
 def experiment_params(user: Mapping[str, Any], fixed: Mapping[str, Any]) -> dict[str, Any]:
-    """The experiment's own settings, with the user's --param on top."""
-    return {**fixed, **user}
+    """The graph defaults, the experiment's own settings, the user's --param on top."""
+    return {**GRAPH_DEFAULTS, **fixed, **user}
