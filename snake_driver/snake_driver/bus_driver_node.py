@@ -23,7 +23,7 @@ from rclpy.lifecycle import State, TransitionCallbackReturn
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState, Range
 from snake_common.params import ROBOT, ParameterError
-from snake_common.ros_params import declare
+from snake_common.ros_params import current, declare
 from std_srvs.srv import Trigger
 
 from snake_driver import conversions as conv
@@ -51,8 +51,6 @@ class BusDriverNode(LifecycleNode):
         self._sub = None
         self._diag_timer = None
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", QOS_DEPTH)
-        self._rx_total: dict[int, int] = {}
-        self._rx_raw: dict[int, int] = {}
         self._last_snapshot = None
         self._cycles = 0
         self._overruns = 0
@@ -66,7 +64,7 @@ class BusDriverNode(LifecycleNode):
 
     # --- lifecycle ----------------------------------------------------------------------
     def on_configure(self, state: State) -> TransitionCallbackReturn:
-        values = {s.name: self.get_parameter(s.name).value for s in ROBOT + DRIVER}
+        values = current(self, ROBOT + DRIVER)
         try:
             self.limits = JointLimits.from_params(values)
             config = DriverConfig.from_params(values)
@@ -78,8 +76,6 @@ class BusDriverNode(LifecycleNode):
             return TransitionCallbackReturn.FAILURE
         self.values = values
         self.driver = driver
-        self._rx_total.clear()
-        self._rx_raw.clear()
         self._pubs = {
             "joint_states": self.create_lifecycle_publisher(JointState, "joint_states", QOS_DEPTH),
             "module_states": self.create_lifecycle_publisher(
@@ -189,18 +185,11 @@ class BusDriverNode(LifecycleNode):
         if joints is not None:
             self._pubs["joint_states"].publish(joints)
         extra = {}
-        for module_id, state in snapshot.states.items():
-            raw = state.rx_errors
-            if module_id in snapshot.fresh:
-                last = self._rx_raw.get(module_id, raw)
-                self._rx_total[module_id] = self._rx_total.get(module_id, raw) + (
-                    (raw - last) & 0xFFFF
-                )
-                self._rx_raw[module_id] = raw
+        for module_id in snapshot.states:
             flags = p.Status.SILENT if module_id in snapshot.silent else 0
             extra[module_id] = flags | (p.Status.ESTOP if snapshot.estop else 0)
         self._pubs["module_states"].publish(
-            conv.module_states(stamp, snapshot.states, extra, self._rx_total)
+            conv.module_states(stamp, snapshot.states, extra, snapshot.rx_errors)
         )
         head = snapshot.states.get(1)
         if head is not None:
@@ -316,7 +305,7 @@ class BusDriverNode(LifecycleNode):
                 "replies": ms.replies,
                 "missed": ms.missed,
                 "retries": ms.retries,
-                "rx_errors": self._rx_total.get(module_id, state.rx_errors if state else 0),
+                "rx_errors": driver.rx_errors.get(module_id, 0),
             }
             if state is not None:
                 values.update(

@@ -36,6 +36,8 @@ from snake_driver.errors import BusTimeout, LinkDown, ModuleError, ProtocolError
 from snake_driver.framing import BROADCAST_ID, encode_frame
 from snake_driver.timing import BusTiming
 
+SETUP_MARGIN_S = 0.05
+
 
 class ConfigurationError(ProtocolError):
     """The bus does not hold the modules the parameters describe."""
@@ -70,6 +72,7 @@ class Snapshot:
     silent: set[int]
     estop: bool
     holding: bool  # stale or no command: holding the measured positions
+    rx_errors: dict[int, int]  # frames each module rejected, unwrapped from its 16-bit counter
 
 
 def open_port(url: str, baud: int, log: logging.Logger | None = None):
@@ -127,6 +130,8 @@ class BusDriver:
         self.rejected_commands = 0
         self.identities: dict[int, p.Identity] = {}
         self.stats = BusStats()  # survives reconnects
+        self.rx_errors: dict[int, int] = {}
+        self._rx_raw: dict[int, int] = {}
         self._commanding = False
 
     # --- lifecycle --------------------------------------------------------------------
@@ -135,9 +140,7 @@ class BusDriver:
         with self.lock:
             self._open_port()
             try:
-                self._discover(strict=True)
-                self._setup_modules()
-                self._read_all()
+                self._bring_up(strict=True)
             except ProtocolError:
                 self._close_port()
                 raise
@@ -148,6 +151,21 @@ class BusDriver:
             self.port, self.timing, self.config.reply_timeout_s, self.config.retries, self.stats
         )
         self.link_up = True
+
+    def _bring_up(self, strict: bool) -> None:
+        """Find the modules, arm their watchdogs, read their states.
+
+        One-off transactions, so they get a wider reply margin than the cycle:
+        a busy PC must not fail a configure or a reconnect.
+        """
+        self.bus.reply_margin_s = max(self.config.reply_timeout_s, SETUP_MARGIN_S)
+        try:
+            self._discover(strict)
+            self._setup_modules()
+            self._read_all()
+        finally:
+            if self.bus is not None:
+                self.bus.reply_margin_s = self.config.reply_timeout_s
 
     def _discover(self, strict: bool) -> None:
         found, absent = {}, []
@@ -346,6 +364,7 @@ class BusDriver:
             result = self.bus.cycle(sps, read)
             self.states.update(result.states)
             fresh = set(result.states)
+            self._count_rx_errors(result.states)
             for module_id in result.missing:
                 if self.bus.stats.module(module_id).consecutive_missed >= self.config.silent_cycles:
                     self.silent.add(module_id)
@@ -358,8 +377,22 @@ class BusDriver:
             self.bus.broadcast(p.sync_write(sps))
         self._probe(now)
         return Snapshot(
-            now, dict(self.states), fresh, set(self.silent), self.estop_latched, holding
+            now,
+            dict(self.states),
+            fresh,
+            set(self.silent),
+            self.estop_latched,
+            holding,
+            dict(self.rx_errors),
         )
+
+    def _count_rx_errors(self, states: dict[int, p.ModuleState]) -> None:
+        for module_id, state in states.items():
+            last = self._rx_raw.get(module_id, state.rx_errors)
+            # The module's counter wraps at 2^16 (and restarts at 0 after a REBOOT).
+            step = (state.rx_errors - last) & 0xFFFF
+            self.rx_errors[module_id] = self.rx_errors.get(module_id, state.rx_errors) + step
+            self._rx_raw[module_id] = state.rx_errors
 
     def _probe(self, now: float) -> None:
         if not self.silent or now - self.last_probe < self.config.probe_period_s:
@@ -403,9 +436,7 @@ class BusDriver:
         self.last_reconnect_try = now
         try:
             self._open_port()
-            self._discover(strict=False)
-            self._setup_modules()
-            self._read_all()
+            self._bring_up(strict=False)
             self.restart_time = self.clock()
             self.target = None
             self._commanding = False
