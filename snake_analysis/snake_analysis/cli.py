@@ -16,10 +16,11 @@ from collections.abc import Sequence
 from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
 from pathlib import Path
 
+from snake_common.domains import NoFreeDomainError, claim_domain_id
 from snake_common.params import ParameterError, joint_names, parse_assignment, resolve
 
 from snake_analysis import analyses, experiments
-from snake_analysis.processes import ProcessError, claim_domain_id
+from snake_analysis.processes import ProcessError
 from snake_analysis.recording import RecordingError
 from snake_analysis.results import write_summary
 from snake_analysis.runner import Progress, RunSpec, experiment_params, known_specs, run_graph
@@ -295,7 +296,7 @@ def experiment_main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         return _fail(prog, f"interrupted; nodes stopped, bags so far kept in {out}",
                      EXIT_INTERRUPTED)  # fmt: skip
-    except (ProcessError, RecordingError, OSError, ValueError) as exc:
+    except (ProcessError, NoFreeDomainError, RecordingError, OSError, ValueError) as exc:
         return _fail(prog, exc)
     print(f"{prog}: {args.kind}: summary {out / 'summary.json'}", file=sys.stderr)
     for name in summary.get("figures", []):

@@ -8,77 +8,18 @@ its bag.
 
 from __future__ import annotations
 
-import fcntl
-import math
-import os
 import shutil
 import signal
 import subprocess
-import tempfile
 import time
-from collections.abc import Iterable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
 
-DOMAIN_LOCK_DIR = Path(tempfile.gettempdir()) / "snake-ros-domains"  # shared with tests/harness
-DOMAIN_IDS = range(1, 102)
 STOP_TIMEOUT_S = 20.0
-_held: dict[int, Any] = {}
 
 
 class ProcessError(RuntimeError):
     """A node could not be started, died early, or did not stop cleanly."""
-
-
-def claim_domain_id() -> int:
-    """A ROS_DOMAIN_ID no other snake session on this machine holds (flock'ed file)."""
-    DOMAIN_LOCK_DIR.mkdir(parents=True, exist_ok=True)
-    ids = list(DOMAIN_IDS)
-    start = (os.getpid() * 7) % len(ids)
-    for domain in ids[start:] + ids[:start]:
-        if domain in _held:
-            continue
-        handle = open(DOMAIN_LOCK_DIR / f"{domain}.lock", "w")  # noqa: SIM115 - held open
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            handle.close()
-            continue
-        handle.write(str(os.getpid()))
-        handle.flush()
-        _held[domain] = handle
-        return domain
-    raise ProcessError("no free ROS_DOMAIN_ID among 1-101")
-
-
-def release_domain_id(domain: int) -> None:
-    handle = _held.pop(domain, None)
-    if handle is not None:
-        handle.close()
-
-
-def param_value(value: Any) -> str:
-    """A value in the YAML form `-p name:=value` parses back to the same type."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        if math.isnan(value):
-            return ".nan"
-        return repr(value)
-    if isinstance(value, (list, tuple)):
-        return "[" + ",".join(param_value(v) for v in value) + "]"
-    if isinstance(value, str):
-        return "''" if value == "" else value
-    return str(value)
-
-
-def ros_args(params: Mapping[str, Any], namespace: str, remaps: Iterable[str] = ()) -> list[str]:
-    args = ["--ros-args", "-r", f"__ns:={namespace}"]
-    for r in remaps:
-        args += ["-r", r]
-    for name, value in params.items():
-        args += ["-p", f"{name}:={param_value(value)}"]
-    return args
 
 
 class NodeProcess:

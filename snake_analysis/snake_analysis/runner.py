@@ -19,9 +19,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from snake_common.node_args import ros_arguments
 from snake_common.params import SHARED, resolve
 
-from snake_analysis.processes import NodeProcess, ProcessError, ros_args, wait_for
+from snake_analysis.processes import NodeProcess, ProcessError, wait_for
 
 NAMESPACE = "/snake"
 # DESIGN.md's topic table: what every bag holds.
@@ -118,17 +119,20 @@ def run_graph(
     label = spec.label or spec.name
     try:
         procs["recorder"] = NodeProcess(
-            "recorder", ros_args(recorder_params, NAMESPACE), env, logs / "recorder.log"
+            "recorder",
+            ros_arguments(recorder_params, namespace=NAMESPACE),
+            env,
+            logs / "recorder.log",
         )
         procs["kinematic_sim"] = NodeProcess(
             "kinematic_sim",
-            ros_args({**common, **SIM_FAST}, NAMESPACE),
+            ros_arguments({**common, **SIM_FAST}, namespace=NAMESPACE),
             env,
             logs / "kinematic_sim.log",
         )
         procs["gait_planner"] = NodeProcess(
             "gait_planner",
-            ros_args(common, NAMESPACE, spec.gait_remaps),
+            ros_arguments(common, namespace=NAMESPACE, remaps=spec.gait_remaps),
             env,
             logs / "gait_planner.log",
         )
