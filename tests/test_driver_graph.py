@@ -325,6 +325,18 @@ def test_unplug_and_replug_reconnects_and_resumes_from_the_measured_state(rig_fa
     assert int(values["link_losses"]) == 1
 
 
+def test_an_adapter_replugged_while_inactive_is_reopened_at_activate(rig_factory):
+    rig = rig_factory()
+    assert rig.transition(Transition.TRANSITION_CONFIGURE)
+    rig.emu.unplug()
+    assert not rig.transition(Transition.TRANSITION_ACTIVATE)  # nothing to open
+    assert rig.state() == "inactive"
+    rig.emu.replug()
+    assert rig.transition(Transition.TRANSITION_ACTIVATE)
+    wait_until(lambda: all(m["torque_on"] for m in rig.emu.modules()), 5, "torque on")
+    rig.graph.wait_for_message("/snake/joint_states", JointState, timeout=10)
+
+
 def test_a_silent_module_is_reported_and_the_others_keep_cycling(rig_factory):
     rig = rig_factory()
     rig.activate()
@@ -369,7 +381,20 @@ def test_configure_fails_when_the_bus_does_not_hold_n_modules(rig_factory, modul
     rig.driver.wait_for_output(r"configure failed: expected modules 1..8", timeout=5)
 
 
-def test_autostart_comes_up_active(rig_factory):
+def test_autostart_comes_up_active_and_bad_parameters_are_refused(rig_factory):
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+
     rig = rig_factory(**{"driver.autostart": True})
     wait_until(lambda: rig.state() == "active", 15, "autostart to reach active")
     rig.graph.wait_for_message("/snake/joint_states", JointState, timeout=10)
+
+    def set_double(name, value):
+        request = SetParameters.Request()
+        kind = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+        request.parameters = [Parameter(name=name, value=kind)]
+        return rig.graph.call(f"{NODE}/set_parameters", SetParameters, request).results[0]
+
+    assert not set_double("driver.range_min", 0.5).successful  # above driver.range_max
+    assert not set_double("driver.cycle_rate_hz", -1.0).successful
+    assert set_double("driver.cycle_rate_hz", 50.0).successful

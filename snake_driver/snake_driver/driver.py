@@ -217,14 +217,29 @@ class BusDriver:
         return [i for i in self.ids if i not in self.silent]
 
     def activate(self) -> None:
-        """Torque on (unless e-stopped), hold where the joints are."""
+        """Torque on (unless e-stopped), hold where the joints are.
+
+        A port lost while inactive (nothing polled it) gets one reconnect first.
+        """
         with self.lock:
-            self._require_link()
-            self.restart_time = self.clock()
-            self.target = None
-            if not self.estop_latched:
-                self._torque(True)
+            try:
+                self._energise()
+            except LinkDown as exc:
+                if self.link_up:
+                    self._lost(exc)
+                self.last_reconnect_try = -float("inf")
+                self._try_reconnect(self.clock())
+                if not self.link_up:
+                    raise LinkDown(f"{self.config.port} is not available") from exc
+                self._energise()
             self.active = True
+
+    def _energise(self) -> None:
+        self._require_link()
+        self.restart_time = self.clock()
+        self.target = None
+        if not self.estop_latched:
+            self._torque(True)
 
     def deactivate(self) -> None:
         with self.lock:
