@@ -1,0 +1,109 @@
+"""snake_sim: real-time factor of the core for N = 8..64 (and its growth exponent),
+and of the kinematic_sim node in fast mode through the graph.
+
+Core: the stand-in concertina drive (snake_sim.keyposes) on the default dry
+rectangular pipe, 100 Hz steps; real-time factor = simulated / wall seconds.
+Node: kinematic_sim with use_sim_time (fast mode, owns /clock), step-locked to
+gait_planner's 100 Hz command stream (both separate processes), against the
+same node running alone (nobody to wait for) in the same run.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from snake_sim.keyposes import KeyposeDrive, concertina_keyposes
+from snake_sim.model import SimConfig, SnakeSim
+
+SIZES = (8, 16, 32, 64)
+DT = 0.01
+CORE_SIM_S = 6.0
+WINDOW_S = 6.0
+
+
+def _row(benchmark, metric, value, unit, reference, ratio) -> dict:
+    return {
+        "benchmark": benchmark,
+        "metric": metric,
+        "value": float(value),
+        "unit": unit,
+        "reference": reference,
+        "ratio": None if ratio is None else float(ratio),
+    }
+
+
+def core_rtf(n: int) -> float:
+    cfg = SimConfig.from_params({"robot.module_count": n})
+    sim = SnakeSim(cfg)
+    keys = concertina_keyposes(n, 3, cfg.pipe.clearance, cfg.module_length, 0.05)
+    drive = KeyposeDrive(keys, cfg.limits.omega_max, cfg.limits.speed_max)
+    names = cfg.joint_names
+    steps = round(CORE_SIM_S / DT)
+    start = time.perf_counter()
+    for i in range(steps):
+        sim.set_command(names, drive.command(i * DT))
+        sim.step(DT)
+    return CORE_SIM_S / (time.perf_counter() - start)
+
+
+def node_rtf(with_planner: bool) -> float:
+    from harness import Graph, wait_until
+    from rosgraph_msgs.msg import Clock
+
+    graph = Graph(node_name="bench_sim_probe")
+    try:
+        params = {"use_sim_time": True, "sim.wait_for_commands": with_planner}
+        graph.start("kinematic_sim", params=params).wait_for_output("ready", timeout=30)
+        if with_planner:
+            graph.start("gait_planner", params={"use_sim_time": True})
+        clock = graph.subscribe("/clock", Clock)
+        wait_until(lambda: len(clock) > 50, 30, "the sim clock to run")
+        t0, w0 = clock[-1], time.monotonic()
+        time.sleep(WINDOW_S)
+        t1, w1 = clock[-1], time.monotonic()
+        sim = (t1.clock.sec - t0.clock.sec) + 1e-9 * (t1.clock.nanosec - t0.clock.nanosec)
+        return sim / (w1 - w0)
+    finally:
+        problems = graph.stop_all()
+        graph.shutdown()
+        if problems:
+            raise RuntimeError("; ".join(problems))
+
+
+def run() -> list[dict]:
+    rows = []
+    rtf = {n: core_rtf(n) for n in SIZES}
+    for n in SIZES:
+        rows.append(
+            _row("sim core", f"real-time factor N={n}", rtf[n], "x", "real time (1.0)", rtf[n])
+        )
+    # cost per simulated second ~ N^p
+    p = np.polyfit(np.log(SIZES), np.log([1.0 / rtf[n] for n in SIZES]), 1)[0]
+    rows.append(_row("sim core", "cost growth exponent p (cost ~ N^p)", p, "", "linear (p=1)", p))
+    alone = node_rtf(with_planner=False)
+    locked = node_rtf(with_planner=True)
+    rows.append(
+        _row("kinematic_sim fast", "real-time factor, alone", alone, "x", "real time", alone)
+    )
+    rows.append(
+        _row(
+            "kinematic_sim fast",
+            "real-time factor, step-locked to gait_planner",
+            locked,
+            "x",
+            "the node alone, this run",
+            locked / alone if alone > 0 and math.isfinite(alone) else None,
+        )
+    )
+    return rows
+
+
+if __name__ == "__main__":
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+    for row in run():
+        print(row)
