@@ -57,11 +57,17 @@ def test_cycloid_is_eq11_scaled_to_the_pipe(ratio):
     assert np.allclose(curve.points(t), expected, atol=1e-15)
 
 
-def test_gaussian_is_eq12_with_a_equal_to_D():
+def test_gaussian_is_eq12_with_a_equal_to_D_less_its_foot():
     curve = AnchorCurve("gaussian", D, P, sharpness=0.4)
-    x = np.linspace(0, 2 * P, 50)
+    x = np.linspace(0, 3 * P, 80)
     a, b, c = D, P, 0.4 * P
-    assert np.allclose(curve.points(x)[:, 1], -D / 2 + a * np.exp(-((x - b) ** 2) / (2 * c * c)))
+    sigma = a * np.exp(-((x - b) ** 2) / (2 * c * c))  # eq. (12)
+    foot = a * math.exp(-(b**2) / (2 * c * c))  # its height at x = 0, where the anchor starts
+    # lowered by its height at the start and stretched back to D: on the wall at 0 and 2P
+    expected = -D / 2 + np.maximum(sigma - foot, 0.0) * D / (a - foot)
+    assert np.allclose(curve.points(x)[:, 1], expected, atol=1e-15)
+    assert curve.points(0.0)[0, 1] == pytest.approx(-D / 2, abs=1e-15)
+    assert curve.points(P)[0, 1] == pytest.approx(D / 2, abs=1e-15)
 
 
 @pytest.mark.parametrize("kind", ["triangular", "cycloid", "gaussian"])

@@ -291,7 +291,12 @@ def test_phase_durations_follow_the_speed_limits():
     stroke = 2 * 0.05 / 3
     assert push.duration == pytest.approx(15 / 8 * stroke / 0.013, rel=1e-9)
     slower = build_plan(resolve_gait({"gait.speed_scale": 0.5}))
-    assert slower.cycle_duration == pytest.approx(2 * plan.cycle_duration, rel=1e-9)
+    floor = values["gait.min_phase_s"]
+    speeds = np.array([1.0472] * 7 + [0.013] * 7)
+    for fast, slow in zip(plan.phases, slower.phases, strict=True):
+        needed = float(np.max(15 / 8 * np.abs(fast.q_end - fast.q_start) / speeds))
+        assert fast.duration == pytest.approx(max(needed, floor), rel=1e-9)
+        assert slow.duration == pytest.approx(max(2 * needed, floor), rel=1e-9)
 
 
 def test_requested_phase_durations_are_used_or_refused():
@@ -348,42 +353,51 @@ def test_anchors_press_beyond_the_wall_by_the_preload():
     third = plan.phases[2]  # both anchors pressing, middle straight on one wall
     geometric, commanded = aligned_pair(third, L, middle)
     wall = geometric[middle, 1]
-    # the geometric anchors reach the other wall, the commanded (pressing) ones beyond it
+    # the geometric anchors touch both walls; the commanded (pressing) ones would go
+    # through a wall by about L sin(preload), so the servos push against it
     assert np.ptp(geometric[:, 1]) == pytest.approx(D, abs=1e-6)
     assert np.min(geometric[:, 1]) == pytest.approx(wall, abs=1e-6)
-    assert np.max(commanded[:, 1]) - wall > D + 0.5 * L * math.sin(0.1)
+    f = values["gait.anchor_modules"]
+    for anchor in (commanded[: f + 1], commanded[-f - 1 :]):
+        beyond = max(np.max(anchor[:, 1]) - (wall + D), wall - np.min(anchor[:, 1]))
+        assert beyond > 0.5 * L * math.sin(0.1)
+    # the middle is not moved by the pressing: still flat on its wall
+    assert np.allclose(commanded[f:-f, 1], wall, atol=1e-9)
     revolute = third.q_end[: third.q_end.size // 2]
     assert np.all(np.abs(revolute) <= values["robot.revolute_limit"])
 
 
-def test_a_released_anchor_lifts_off_the_far_wall():
+def test_a_released_anchor_lifts_its_outer_end_off_the_wall():
     values = resolve_gait({"gait.release_clearance": 0.05})
     plan = build_plan(values)
     L = values["robot.module_length"]
     D = values["pipe.diameter"] - values["robot.module_width"]
-    f = values["gait.anchor_modules"]
     middle = plan.geometry.module_count // 2
-    push = next(p for p in plan.phases if p.name == "push")  # front released
+    push = next(p for p in plan.phases if p.name == "push")  # front released, rear pressing
     geometric, commanded = aligned_pair(push, L, middle)
     wall = geometric[middle, 1]
-    assert np.max(geometric[: f + 1, 1]) - wall == pytest.approx(D, abs=1e-6)
-    assert np.max(commanded[: f + 1, 1]) - wall < D - 0.5 * L * math.sin(0.05)
-    assert np.max(commanded[-f - 1 :, 1]) - wall > D  # the rear presses
+    # geometrically the head tip is on the feet's wall; released it is lifted off
+    assert geometric[0, 1] == pytest.approx(wall, abs=1e-6)
+    assert commanded[0, 1] - wall > 0.5 * L * math.sin(0.05)
+    assert np.all(commanded[:, 1] <= wall + D + 1e-9)  # and the released anchor presses nowhere
+    # the pressing rear anchor drives its tail tip through the feet's wall
+    assert wall - commanded[-1, 1] > 0.5 * L * math.sin(values["gait.anchor_preload"])
 
 
 def test_the_anchor_curve_parameter_changes_the_anchoring_shape():
-    shapes = {
-        curve: build_plan(
-            resolve_gait(
-                {"gait.anchor_curve": curve, "gait.anchor_modules": 3, "robot.module_count": 8}
-            )
-        )
-        .phases[2]
-        .q_end
-        for curve in CURVES
-    }
-    assert not np.allclose(shapes["triangular"], shapes["cycloid"])
-    assert not np.allclose(shapes["triangular"], shapes["gaussian"])
+    def anchored_shape(curve, f, n_modules):
+        values = {"gait.anchor_curve": curve, "gait.anchor_modules": f}
+        values["robot.module_count"] = n_modules
+        return build_plan(resolve_gait(values)).phases[2].shape_end
+
+    # f = 3: the cycloid's steep cusp ends the second module short of the wall
+    assert not np.allclose(anchored_shape("triangular", 3, 8), anchored_shape("cycloid", 3, 8))
+    # f = 4: after its single hump the Gaussian lays the third module flat on the wall,
+    # where the periodic triangle rises again
+    triangular, gaussian = anchored_shape("triangular", 4, 10), anchored_shape("gaussian", 4, 10)
+    assert not np.allclose(triangular, gaussian)
+    assert abs(gaussian[0]) == pytest.approx(math.asin(0.04 / 0.13), abs=1e-6)
+    assert abs(triangular[0]) == pytest.approx(2 * math.asin(0.04 / 0.13), abs=1e-6)
 
 
 def test_rectilinear_moves_one_module_at_a_time():

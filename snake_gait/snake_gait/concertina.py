@@ -37,12 +37,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from snake_gait.curves import AnchorCurve, CurveFit, lay_modules, modules_per_rise, rise_length
+from snake_gait.curves import (
+    AnchorCurve,
+    CurveFit,
+    curve_for_modules,
+    lay_modules,
+    modules_per_rise,
+)
 from snake_gait.errors import GeometryError
 from snake_gait.geometry import Geometry
 from snake_gait.params import GaitSettings
 
 PRESS, TOUCH, RELEASE = "press", "touch", "release"
+WALL_TOUCH = 0.02  # an anchor whose joints stay this fraction of D from the far wall fails
 
 
 @dataclass(frozen=True)
@@ -109,14 +116,24 @@ class AnchorShape:
     per_rise: int  # k, modules forming the amplitude
 
     def slopes(self, level: float) -> np.ndarray:
-        """Curve-module slopes with their tilt changed by level (rad, + presses)."""
-        base = self.fit.slopes
-        return np.sign(base) * np.maximum(np.abs(base) + level, 0.0)
+        """Curve-module slopes with their tilt changed by level (rad; + presses, - releases).
 
-    def lateral_rise(self, level: float, module_length: float) -> float:
-        """How far across the pipe the anchor reaches from its foot's wall."""
+        The first curve module keeps its joint with the foot (when there is more than
+        one curve module): a torque there would lever the foot off its wall whenever
+        the middle is straight, and turning it would slide the body while the other
+        anchor lets go. The modules beyond it tilt further (driving the anchor's far
+        end into a wall, which takes the reaction) or less (lifting it off).
+        """
+        base = self.fit.slopes
+        tilt = np.maximum(np.abs(base) + level, 0.0)
+        if base.size > 1:
+            tilt[0] = abs(base[0])
+        return np.sign(base) * tilt
+
+    def crossing(self, level: float, module_length: float, width: float) -> float:
+        """How far (m) the shape at this level would cross a wall; > 0 means it presses."""
         rises = np.concatenate([[0.0], np.cumsum(module_length * np.sin(self.slopes(level)))])
-        return float(np.max(rises))
+        return float(max(np.max(rises) - width, -np.min(rises)))
 
 
 class ConcertinaShapes:
@@ -139,10 +156,11 @@ class ConcertinaShapes:
         reasons = []
         for per_rise in range(first, count + 1):
             try:
-                curve = AnchorCurve(
+                curve = curve_for_modules(
                     s.anchor_curve,
                     self.width,
-                    rise_length(self.width, g.module_length, per_rise),
+                    g.module_length,
+                    per_rise,
                     terms=s.triangle_terms,
                     ratio=s.cycloid_ratio,
                     sharpness=s.gaussian_sharpness,
@@ -152,11 +170,18 @@ class ConcertinaShapes:
                 reasons.append(f"k = {per_rise}: {exc}")
                 continue
             shape = AnchorShape(curve, fit, per_rise)
-            reach = shape.lateral_rise(s.anchor_preload, g.module_length)
-            if reach <= self.width:
+            if fit.wall_gap > WALL_TOUCH * self.width:
                 reasons.append(
-                    f"k = {per_rise}: pressed, the anchor reaches {reach:.4g} m across, "
-                    f"not beyond D = {self.width:.4g} m, so it cannot press the far wall"
+                    f"k = {per_rise}: the anchor's joints stay {fit.wall_gap:.4g} m short of "
+                    f"the far wall (D = {self.width:.4g} m)"
+                )
+                continue
+            if s.anchor_preload > 0.0 and (
+                shape.crossing(s.anchor_preload, g.module_length, self.width) <= 0.0
+            ):
+                reasons.append(
+                    f"k = {per_rise}: even pressed by {s.anchor_preload:.4g} rad the anchor "
+                    "does not reach into a wall"
                 )
                 continue
             worst = self._worst_joint(shape)

@@ -12,8 +12,9 @@ y = +D/2 at s = P and (the periodic ones) comes back to -D/2 at 2P.
 - cycloid, eq. (10)/(11): x = r t - d sin t, y = r - d cos t; ratio = d / r
   (d < r shortens the cusps into a smooth curve, d > r expands them into
   loops), y scaled to D and x so that the rise from wall to wall takes P.
-- gaussian, eq. (12): sigma(x) = a exp(-(x - b)^2 / (2 c^2)) with a = D
-  (rising from the wall -D/2), b = P and c = sharpness * P.
+- gaussian, eq. (12): sigma(x) = a exp(-(x - b)^2 / (2 c^2)) with a = D,
+  b = P and c = sharpness * P, less its height at s = 0 and scaled back to D,
+  so that it starts on the wall -D/2 (and stays on it beyond 2P).
 
 P = k L cos(asin(D / (k L))) is the along-pipe length of k modules of length
 L rising straight from wall to wall: the amplitude is formed by k modules
@@ -77,8 +78,15 @@ class AnchorCurve:
             s = self.rise * (u - self.ratio * np.sin(u)) / math.pi
             return np.column_stack([s, -half * np.cos(u)])
         c = self.sharpness * self.rise
-        y = -half + self.width * np.exp(-((u - self.rise) ** 2) / (2.0 * c * c))
+        bell = np.exp(-((u - self.rise) ** 2) / (2.0 * c * c))
+        floor = math.exp(-(self.rise**2) / (2.0 * c * c))  # the bell's height at s = 0
+        y = -half + self.width * np.maximum(bell - floor, 0.0) / (1.0 - floor)
         return np.column_stack([u, y])
+
+    @property
+    def peak_parameter(self) -> float:
+        """u of the rise's end on the far wall (s = P, y = +D/2)."""
+        return math.pi if self.kind == "cycloid" else self.rise
 
     def parameter_span(self, along: float) -> float:
         """A parameter value whose point lies beyond `along` metres of pipe."""
@@ -98,8 +106,12 @@ class CurveFit:
     wall_gap: float  # m, how far the joints stay from touching the far wall y = +D/2
 
 
-def lay_modules(curve: AnchorCurve, lengths, samples_per_module: int = 400) -> CurveFit:
-    """Place len(lengths) modules end to end with every joint on the curve."""
+def lay_modules(
+    curve: AnchorCurve, lengths, samples_per_module: int = 400, measure: bool = True
+) -> CurveFit:
+    """Place len(lengths) modules end to end with every joint on the curve.
+
+    measure=False skips the fit error (reported as NaN), for searches."""
     lengths = np.asarray(lengths, float)
     if lengths.size == 0:
         raise GeometryError("no modules to lay onto the anchor curve")
@@ -119,12 +131,11 @@ def lay_modules(curve: AnchorCurve, lengths, samples_per_module: int = 400) -> C
             )
         lo, hi = grid[start + crossing[0]], grid[start + crossing[0] + 1]
         anchor = joints[-1]
-        for _ in range(60):  # bisection to machine precision on the chord length
-            mid = 0.5 * (lo + hi)
-            if np.hypot(*(curve.points(mid)[0] - anchor)) < length:
-                lo = mid
-            else:
-                hi = mid
+        for _ in range(6):  # each round narrows the bracket 63-fold: to machine precision
+            probe = np.linspace(lo, hi, 64)
+            inside = np.hypot(*(curve.points(probe) - anchor).T) < length
+            last = int(np.nonzero(inside)[0][-1]) if inside.any() else 0
+            lo, hi = probe[last], probe[min(last + 1, 63)]
         u_next = 0.5 * (lo + hi)
         params.append(u_next)
         joints.append(curve.points(u_next)[0])
@@ -132,8 +143,9 @@ def lay_modules(curve: AnchorCurve, lengths, samples_per_module: int = 400) -> C
     joints_arr = np.array(joints)
     steps = np.diff(joints_arr, axis=0)
     slopes = np.arctan2(steps[:, 1], steps[:, 0])
-    error = 0.0
-    for a, b, ua, ub in zip(joints_arr[:-1], joints_arr[1:], params[:-1], params[1:], strict=True):
+    error = 0.0 if measure else math.nan
+    pairs = zip(joints_arr[:-1], joints_arr[1:], params[:-1], params[1:], strict=True)
+    for a, b, ua, ub in pairs if measure else ():
         between = curve.points(np.linspace(ua, ub, samples_per_module))
         error = max(error, float(np.max(_distance_to_segment(between, a, b))))
     wall_gap = curve.width / 2.0 - float(np.max(joints_arr[:, 1]))
@@ -160,3 +172,34 @@ def rise_length(width: float, module_length: float, per_rise: int) -> float:
             f"{per_rise} module(s) of L = {module_length:.4g} m cannot rise across D = {width:.4g} m"
         )
     return math.sqrt(span * span - width * width)
+
+
+def curve_for_modules(
+    kind: str, width: float, module_length: float, per_rise: int, **shape
+) -> AnchorCurve:
+    """The curve whose rise per_rise modules, joints on the curve, span from wall to wall.
+
+    One module spans the rise P = sqrt(L^2 - D^2) exactly. Two or more follow a
+    curved rise, which is longer than the straight line, so P is shortened until
+    the last of them ends on the far wall (bisection).
+    """
+    straight = rise_length(width, module_length, per_rise)
+    curve = AnchorCurve(kind, width, straight, **shape)
+    if per_rise == 1:
+        return curve
+
+    def overshoot(rise: float) -> float:
+        trial = AnchorCurve(kind, width, rise, **shape)
+        fit = lay_modules(trial, [module_length] * per_rise, measure=False)
+        return float(fit.parameters[-1] - trial.peak_parameter) / trial.peak_parameter
+
+    lo, hi = 0.05 * straight, straight
+    if overshoot(hi) >= 0.0 or overshoot(lo) <= 0.0:
+        return curve
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        if overshoot(mid) > 0.0:
+            lo = mid
+        else:
+            hi = mid
+    return AnchorCurve(kind, width, 0.5 * (lo + hi), **shape)
