@@ -19,6 +19,7 @@ circular (diameter d = 2R): the flat-bottomed module (width w) rests on its two
   module (beta > 0, contact below the axis) and unloads the support. If the lift
   exceeds the weight, the module rides up the wall until the contact normal
   carries both: wall normal = sqrt(lambda^2 + W^2), support normal = 0.
+  A module fits when its top corners stay inside the tube as well.
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ class Pipe:
     def __post_init__(self):
         if self.shape not in SHAPES:
             raise ConfigError(f"pipe.shape {self.shape!r} is not one of {', '.join(SHAPES)}")
-        if not self.clearance > 0:
+        if not (self.fits and self.clearance > 0):
             raise ConfigError(
                 f"a module of width {self.module_width} m does not fit a {self.shape} pipe of "
                 f"{self.diameter} m (lateral clearance {self.clearance:.4f} m)"
@@ -68,8 +69,17 @@ class Pipe:
 
     @property
     def contact_height(self) -> float:
-        """Height of the lateral wall contact above the lowest line."""
-        return self.support_height + 0.5 * self.module_height
+        """Height of the lateral wall contact above the lowest line (at most the axis,
+        where the tube is widest)."""
+        return min(self.support_height + 0.5 * self.module_height, self.radius)
+
+    @property
+    def fits(self) -> bool:
+        if self.shape == "rectangular":
+            return self.module_width < self.diameter
+        r, half_w = self.radius, 0.5 * self.module_width
+        top = self.support_height + self.module_height - r  # top corners above the axis
+        return half_w < r and half_w**2 + top**2 <= r * r
 
     @property
     def clearance(self) -> float:
@@ -78,7 +88,7 @@ class Pipe:
             return self.diameter - self.module_width
         if self.module_width >= self.diameter:
             return -1.0
-        h = min(self.contact_height, self.radius)
+        h = self.contact_height
         return 2.0 * math.sqrt(h * (self.diameter - h)) - self.module_width
 
     @property
