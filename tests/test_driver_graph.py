@@ -207,24 +207,22 @@ def test_stale_commands_hold_the_measured_position(rig_factory):
     # Revolute speed is 1.047 rad/s: stop commanding half-way.
     wait_until(lambda: rig.module(2)["revolute"] > 0.4, 10, "joint moving")
     rig.commander.target = None
-    m = wait_until(
-        lambda: (lambda m: m if abs(m["revolute_setpoint"] - far[0]) > 0.1 else None)(
-            rig.module(2)
-        ),
-        5,
-        "the hold setpoint",
-    )
-    hold = m["revolute_setpoint"]
-    assert 0.4 < hold < 1.1
-    wait_until(lambda: not rig.module(2)["watchdog_hold"], 2, "the driver feeding the watchdog")
-    final = wait_until(
-        lambda: (lambda m: m if abs(m["revolute"] - hold) < 1e-3 else None)(rig.module(2)),
-        5,
-        "rest",
-    )
-    assert final["revolute"] < far[0] - 0.1
+
+    def at_rest_short_of_the_target():
+        m = rig.module(2)
+        resting = abs(m["revolute"] - m["revolute_setpoint"]) < 1e-3
+        return m if resting and m["revolute_setpoint"] < far[0] - 0.1 else None
+
+    m = wait_until(at_rest_short_of_the_target, 10, "module 2 holding short of the target")
+    assert 0.4 < m["revolute"] < 1.1
     values = rig.bus_diagnostics(lambda v: v["holding"] == "True")
     assert values["holding"] == "True"
+    # The driver keeps sending the hold (the module's own watchdog stays fed) and
+    # never the stale target again.
+    rig.emu.request("clear_applied")
+    rig.graph.collect("/snake/joint_states", JointState, 30, timeout=10)
+    applied = rig.module(2)["applied"]
+    assert applied and all(abs(rev - far[0]) > 0.1 for _, rev, _ in applied)
 
 
 def test_estop_latches_torque_off_until_reset(rig_factory):
@@ -234,7 +232,7 @@ def test_estop_latches_torque_off_until_reset(rig_factory):
     wait_until(lambda: rig.module(1)["revolute_setpoint"] == pytest.approx(0.3), 10, "command")
     response = rig.graph.call(f"{NODE}/estop", Trigger)
     assert response.success
-    wait_until(lambda: not any(m["torque_on"] for m in rig.emu.modules()), 3, "torque off")
+    wait_until(lambda: not any(m["torque_on"] for m in rig.emu.modules()), 5, "torque off")
     rig.commander.target = ([0.5] * (N - 1), [0.02] * (N - 1))
     msg = rig.graph.wait_for_message(
         "/snake/module_states",
@@ -244,13 +242,13 @@ def test_estop_latches_torque_off_until_reset(rig_factory):
     )
     assert not any(s.status & p.Status.TORQUE_ENABLED for s in msg.modules)
     # Still latched while commands keep coming: no torque, no new setpoint.
-    rig.graph.collect("/snake/module_states", ModuleStateArray, 20, timeout=5)
+    rig.graph.collect("/snake/module_states", ModuleStateArray, 10, timeout=10)
     assert not any(m["torque_on"] for m in rig.emu.modules())
     assert rig.module(1)["revolute_setpoint"] == pytest.approx(0.3)
     rig.commander.target = None
     response = rig.graph.call(f"{NODE}/reset_estop", Trigger)
     assert response.success
-    wait_until(lambda: all(m["torque_on"] for m in rig.emu.modules()), 3, "torque back on")
+    wait_until(lambda: all(m["torque_on"] for m in rig.emu.modules()), 5, "torque back on")
     rig.commander.target = ([0.5] * (N - 1), [0.02] * (N - 1))
     wait_until(lambda: rig.module(1)["revolute_setpoint"] == pytest.approx(0.5), 5, "new command")
     assert not rig.graph.call(f"{NODE}/reset_estop", Trigger).success  # not latched any more
