@@ -20,10 +20,11 @@ linear joint lengthens. With a foot fixed, going from tilted to straight
 moves the other foot forward by n (L - L cos asin(D/L) + l): eq. (2) for
 m = 2 f + n.
 
-An anchor presses the walls when every curve module's tilt is increased by
-gait.anchor_preload (the commanded shape would cross the walls, so the servos
-push against them), and is released when the tilt is reduced by
-gait.release_clearance. The foot's heading never changes, so pressing or
+An anchor presses the walls when its curve modules beyond the first tilt
+gait.anchor_preload further (the commanded shape would cross a wall, so the
+servos push against it), and is released when they tilt
+gait.release_clearance less (see AnchorShape.slopes). Neither the foot's
+heading nor its joint with the first curve module changes, so pressing or
 releasing one anchor does not move the rest of the body.
 
 Heading convention (kinematics.py): phi_k is the direction module k points

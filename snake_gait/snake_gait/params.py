@@ -24,7 +24,7 @@ PLAN_SPECS = (
     ParamSpec(
         "gait.anchor_preload",
         0.08,
-        "tilt added to every anchoring module beyond the wall-spanning tilt, so it presses",
+        "extra tilt of a pressing anchor's curve modules (all but the first), so they press",
         "rad",
         min=0.0,
         max=0.5,
@@ -32,7 +32,7 @@ PLAN_SPECS = (
     ParamSpec(
         "gait.release_clearance",
         0.03,
-        "tilt taken from a released anchor's modules so they lift off the wall",
+        "tilt taken from a released anchor's curve modules (all but the first): lift-off",
         "rad",
         min=0.0,
         max=0.5,
