@@ -396,7 +396,7 @@ def test_player_step_resume_and_loop(graph, tmp_path):
 def test_sigterm_finishes_the_bag(graph, tmp_path):
     bag = tmp_path / "term"
     pub = graph.node.create_publisher(JointState, "/snake/joint_states", RELIABLE)
-    recorder = start_recorder(graph, bag, ["/snake/joint_states"])
+    recorder = start_recorder(graph, bag, ["joint_states"])  # relative: in /snake
     wait_subscribed(recorder, ["/snake/joint_states"])
     wait_until(lambda: pub.get_subscription_count() >= 1, 10, "the recorder's subscription")
     for i in range(50):
