@@ -31,10 +31,18 @@ services:
   bus_driver:
     <<: *node
     profiles: [robot]
-    devices:
-      - ${SNAKE_BUS_DEVICE:-/dev/snake_bus}:/dev/snake_bus
+    # The whole /dev, not one device node: an adapter that is unplugged and
+    # replugged comes back as a new node, and the driver reconnects by itself
+    # only if the container can see it. Only USB-serial ttys (major 188) and
+    # ACM ttys (166) are allowed.
+    volumes:
+      - ../snake_common/config:/config:ro
+      - /dev:/dev
+    device_cgroup_rules:
+      - "c 188:* rmw"
+      - "c 166:* rmw"
     command: ["ros2", "run", "snake_driver", "bus_driver", "--ros-args", "--params-file", "/config/robot.yaml",
-              "-p", "driver.port:=/dev/snake_bus", "-p", "driver.autostart:=true"]
+              "-p", "driver.port:=${SNAKE_BUS_DEVICE:-/dev/snake_bus}", "-p", "driver.autostart:=true"]
 
   recorder:
     <<: *node

@@ -307,7 +307,10 @@ def test_compose_has_a_service_per_node_and_the_two_profiles():
     assert "sim" not in services["bus_driver"]["profiles"]
     assert "robot" not in services["kinematic_sim"]["profiles"]
     assert {"sim", "robot"} <= set(services["gait_planner"]["profiles"])
-    assert any(d.endswith(":/dev/snake_bus") for d in services["bus_driver"]["devices"])
+    driver = services["bus_driver"]
+    assert "/dev:/dev" in driver["volumes"], "replugged adapters must stay visible"
+    assert "c 188:* rmw" in driver["device_cgroup_rules"]
+    assert any(arg.startswith("driver.port:=${SNAKE_BUS_DEVICE") for arg in driver["command"])
 
 
 def test_ci_runs_make_test_and_nothing_else():
