@@ -66,7 +66,8 @@ def pipe_aligned(q, L):
     """The chain turned so that it is narrowest across x: x is then the pipe axis."""
     pts, phi = chain(q, L)
     grid = np.linspace(-math.pi / 2, math.pi / 2, 20001)
-    best = grid[int(np.argmin([lateral_extent(pts, a) for a in grid]))]
+    across = np.outer(np.cos(grid), pts[:, 1]) + np.outer(np.sin(grid), pts[:, 0])
+    best = grid[int(np.argmin(np.ptp(across, axis=1)))]
     step = grid[1] - grid[0]
     fine = minimize_scalar(
         lambda a: lateral_extent(pts, a),
