@@ -10,6 +10,7 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from harness import wait_until
@@ -362,9 +363,10 @@ def test_player_rate_offset_filter_remap_and_clock(graph, tmp_path):
     assert player.popen.returncode == 0
     assert got == expected
     assert others == {"/p/a": [], "/p/b": []}
-    # Original spacing divided by the rate: 14 gaps of 50 ms at 4x = 175 ms (1x would be 700).
-    span = (stamps[-1] - stamps[0]) / 1e9
-    assert 0.5 * 0.175 < span < 2 * 0.175
+    # Original spacing divided by the rate: 50 ms at 4x = 12.5 ms (1x would be 50). The median
+    # gap, as the first sample may wait for the subscriber's side of the DDS match.
+    gap = float(np.median(np.diff(stamps))) / 1e9
+    assert 0.5 * 0.0125 < gap < 2 * 0.0125
     bag_times = [c.clock.sec * 10**9 + c.clock.nanosec for c in clocks]
     assert bag_times and bag_times == sorted(bag_times)
     assert sent[0][0] + 250_000_000 <= bag_times[0] and bag_times[-1] <= sent[-1][0] + 10**8
