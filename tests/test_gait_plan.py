@@ -446,16 +446,34 @@ def test_vectorised_sampling_agrees_with_scalar_sampling():
 
 
 def test_in_a_pipe_wider_than_a_module_two_modules_form_the_amplitude():
-    values = resolve_gait({"pipe.diameter": 0.15})  # d = 0.15 > L = 0.13, D = 0.07
+    # d = 0.15 > L = 0.13 (D = 0.07); f = 5 leaves four curve modules: a whole
+    # triangle of two-module rises
+    values = resolve_gait(
+        {"pipe.diameter": 0.15, "gait.anchor_modules": 5, "robot.module_count": 12}
+    )
     plan = build_plan(values)
     assert plan.modules_per_rise == 2
     L, D = 0.13, 0.07
     third = plan.phases[2]
     geometric, _ = pipe_aligned(third.shape_end, L)
-    # foot on one wall, two modules rising straight across to the other (joint 0 between)
-    assert np.ptp(geometric[:, 1]) == pytest.approx(D, abs=1e-3)
-    rev = third.shape_end[:7]
-    assert abs(rev[0]) < 0.02 and abs(rev[6]) < 0.02  # the run is (nearly) straight
-    assert abs(rev[1]) == pytest.approx(math.asin(D / (2 * L)), abs=0.02)
+    assert np.ptp(geometric[:, 1]) == pytest.approx(D, abs=1e-6)
+    rev = third.shape_end[:11]
+    tilt = math.asin(D / (2 * L))
+    # head side: foot, then a rise of two modules (a small bend where the curve
+    # is not straight), the apex, and the fall of two modules
+    assert abs(rev[3]) == pytest.approx(tilt, abs=0.02)  # foot to first rise module
+    assert abs(rev[2]) < 0.05 and abs(rev[0]) < 0.05  # within the rises
+    assert abs(rev[1]) == pytest.approx(2 * tilt, abs=0.05)  # the apex
     head, _ = run_cycles(plan, cycles=1, shapes=True)
     assert head[-1] - head[0] == pytest.approx(independent_gain(values), rel=1e-9)
+
+
+def test_a_short_anchor_in_a_wide_pipe_keeps_one_module_rises():
+    # f = 3 cannot make a whole triangle of two-module rises: one-module rises are used
+    assert build_plan(resolve_gait({"pipe.diameter": 0.15})).modules_per_rise == 1
+    # unless the joint limits forbid it: D/L = 0.6 needs 2 asin(D/L) = 1.287 rad in the
+    # middle and 1.367 rad at a pressing anchor's apex
+    values = {"pipe.diameter": 0.08 + 0.6 * 0.13, "robot.revolute_limit": 1.33}
+    plan = build_plan(resolve_gait(values))
+    assert plan.modules_per_rise == 2
+    assert np.all(np.abs(plan.phases[2].q_end[:7]) <= 1.33)

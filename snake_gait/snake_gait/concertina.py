@@ -98,6 +98,22 @@ class Layout:
         return tuple(out)
 
 
+def rise_preference(curve_modules: int, paper: int) -> list[int]:
+    """Modules per rise k to try, best first.
+
+    The paper forms the amplitude with `paper` modules (two or more when the pipe
+    is wider than a module). That is kept when the anchor can still make a whole
+    triangle of such rises (2 k <= f - 1: three wall contacts, self-balanced when
+    pressed); a single rise touches the walls twice only and, pressed, levers its
+    foot off the wall (in snake_sim it cost up to 2 % of the advance), so then the
+    fewest modules that fit the joint limits are tried first.
+    """
+    whole = [k for k in range(1, curve_modules + 1) if 2 * k <= curve_modules]
+    single = [k for k in range(1, curve_modules + 1) if 2 * k > curve_modules]
+    preferred = [k for k in whole if k >= paper] + [k for k in whole if k < paper]
+    return preferred + single
+
+
 def layout(geometry: Geometry) -> Layout:
     extra = geometry.module_count - 2 * geometry.anchor_modules - geometry.middle_modules
     return Layout(
@@ -153,9 +169,8 @@ class ConcertinaShapes:
     def _fit_anchor(self) -> AnchorShape:
         g, s = self.geometry, self.settings
         count = g.anchor_modules - 1
-        first = modules_per_rise(g.pipe_width, g.module_length)
         reasons = []
-        for per_rise in range(first, count + 1):
+        for per_rise in rise_preference(count, modules_per_rise(g.pipe_width, g.module_length)):
             try:
                 curve = curve_for_modules(
                     s.anchor_curve,

@@ -18,7 +18,7 @@ y = +D/2 at s = P and (the periodic ones) comes back to -D/2 at 2P.
 
 P = k L cos(asin(D / (k L))) is the along-pipe length of k modules of length
 L rising straight from wall to wall: the amplitude is formed by k modules
-(k = 1 unless the pipe is wider than a module or the joint limits need more).
+(see concertina.rise_preference for the choice of k).
 
 lay_modules() puts the joints on the curve: the first joint at s = 0, each
 next one where the curve is one module length (L plus that module's linear
