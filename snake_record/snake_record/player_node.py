@@ -138,7 +138,6 @@ class PlayerNode(Node):
         self._stop = False
         self.done = False
         self.published = 0
-        self.last_ns = self.start_ns
         self.error: BagError | None = None
         for action in ("pause", "resume", "step"):
             self.create_service(Trigger, f"~/{action}", getattr(self, f"_srv_{action}"))
@@ -172,8 +171,7 @@ class PlayerNode(Node):
                 first = False
                 if not self.params["player.loop"] or self._stop:
                     break
-            with self._cond:  # /clock stays at the last message from here on
-                self._schedule.jump(self.last_ns, time.monotonic_ns())
+            with self._cond:  # /clock stands still from here on (never steps back)
                 self._schedule.pause(time.monotonic_ns())
             if not self._stop:
                 for publisher in self.publishers_by_topic.values():
@@ -220,7 +218,6 @@ class PlayerNode(Node):
                 return
             self.publishers_by_topic[channel.topic].publish(bytes(message.data))
             self.published += 1
-            self.last_ns = message.log_time
 
     def _wait_until_due(self, bag_ns: int) -> bool:
         with self._cond:
