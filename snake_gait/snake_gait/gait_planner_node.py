@@ -61,6 +61,7 @@ class GaitPlannerNode(Node):
         self._hold_latched = False
         self._timer = None
         self._idle = threading.Event()
+        self._changed = threading.Event()  # the running goal moved on, or a cancel came
         self._idle.set()
         self._state_key: tuple = ()
         self._state_time = -float("inf")
@@ -99,7 +100,7 @@ class GaitPlannerNode(Node):
             "locomote",
             self._execute,
             goal_callback=self._on_goal,
-            cancel_callback=lambda _goal: CancelResponse.ACCEPT,
+            cancel_callback=self._on_cancel,
             callback_group=self._actions,
         )
         self.create_service(Trigger, "stop", self._on_stop, callback_group=self._actions)
@@ -221,6 +222,8 @@ class GaitPlannerNode(Node):
             if run is not None:
                 step = run.step(now, self._measured)
                 q, qd = step.q, step.qd
+                if step.started or run.status != RUNNING:
+                    self._changed.set()
                 if run.status != RUNNING:
                     self._hold, self._run = run.hold.copy(), None  # the goal thread keeps its own
             plan = self._plan if self._run is None else self._run.plan
@@ -304,7 +307,8 @@ class GaitPlannerNode(Node):
                 goal_handle.publish_feedback(conversions.feedback(*where))
             if status != RUNNING:
                 break
-            self._wait(0.02)
+            self._changed.wait(0.5)
+            self._changed.clear()
         if run.status == RUNNING:
             run.cancel("gait_planner shut down", status=ABORTED)
         result = conversions.result(
@@ -327,11 +331,12 @@ class GaitPlannerNode(Node):
         with self._lock:
             if self._run is not None:
                 self._run.cancel("gait_planner shut down", status=ABORTED)
+        self._changed.set()
         self._idle.wait(timeout)
 
-    def _wait(self, seconds: float) -> None:
-        # wall-clock pacing of the goal thread; the motion itself runs on the node clock
-        threading.Event().wait(seconds)
+    def _on_cancel(self, _goal_handle) -> CancelResponse:
+        self._changed.set()
+        return CancelResponse.ACCEPT
 
     def _on_stop(self, _request, response: Trigger.Response) -> Trigger.Response:
         with self._lock:
@@ -340,6 +345,7 @@ class GaitPlannerNode(Node):
                 run.cancel("stopped by the stop service", status=ABORTED)
                 run.step(self._now(), self._measured)
                 self._hold = run.hold.copy()
+                self._changed.set()
                 response.message = "stopped; holding the last commanded pose"
             else:
                 response.message = "idle; holding the current pose"
