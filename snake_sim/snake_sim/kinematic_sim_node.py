@@ -21,6 +21,7 @@ from collections import Counter
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
@@ -262,6 +263,10 @@ def main(args=None) -> None:
     except (ConfigError, ParameterError, ParameterException) as exc:
         print(f"{NAME}: error: {exc}", file=sys.stderr, flush=True)
         code = 1
+    except RCLError:
+        # Ctrl-C while the node was being built invalidates the context under it.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()
