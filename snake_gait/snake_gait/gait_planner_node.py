@@ -2,7 +2,8 @@
 
 Topics (relative, namespace /snake by default): publishes joint_commands
 (sensor_msgs/JointState, position + velocity, at gait.rate_hz) and gait_state
-(snake_msgs/GaitState, every tick); subscribes joint_states for closed-loop
+(snake_msgs/GaitState, at most 50 Hz and on every phase change); subscribes
+joint_states for closed-loop
 phase sequencing. Action locomote (snake_msgs/action/Locomote), service stop
 (std_srvs/Trigger). Parameters: DESIGN.md's robot.*, pipe.*, gait.* plus
 snake_gait.params (docs/gait_planner.md). Runs on the node clock, so
