@@ -19,6 +19,13 @@ from snake_analysis.results import SCHEMA_VERSION
 
 G = 9.80665  # standard gravity, m/s^2
 KINDS = ("locomotion", "friction", "rectilinear", "stability")
+# The topics (short names) each analysis reads.
+NEEDS = {
+    "locomotion": ("gait_state", "body_state", "head_range", "joint_states", "joint_commands"),
+    "friction": ("body_state", "module_states"),
+    "rectilinear": ("gait_state", "body_state", "head_range"),
+    "stability": ("gait_state", "body_state", "module_states"),
+}
 # Firgelli L12 (100:1, 6 V class): 42 N at the stall current of 0.46 A; the
 # current-to-force estimate of the real robot (docs/experiments.md).
 L12_STALL_CURRENT_A = 0.46

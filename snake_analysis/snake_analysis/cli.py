@@ -250,10 +250,10 @@ def run_all(runs: list[RunSpec], out: Path, jobs: int, progress: Progress) -> li
     return [bags[i] for i in range(len(runs))]
 
 
-def _load(bags: Sequence[Path]):
+def _load(kind: str, bags: Sequence[Path]):
     from snake_analysis.conversions import read_recording
 
-    return [read_recording(b) for b in bags]
+    return [read_recording(b, analyses.NEEDS[kind]) for b in bags]
 
 
 def _analyse(kind: str, bags, out: Path, args) -> dict:
@@ -262,7 +262,7 @@ def _analyse(kind: str, bags, out: Path, args) -> dict:
         kw["threshold_m"] = args.threshold
     if kind == "friction":
         kw["criterion"] = args.criterion
-    summary = analyses.analyse(kind, _load(bags), out, **kw)
+    summary = analyses.analyse(kind, _load(kind, bags), out, **kw)
     write_summary(out, summary)
     return summary
 

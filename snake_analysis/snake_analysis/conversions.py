@@ -10,6 +10,7 @@ from __future__ import annotations
 import importlib
 import json
 import os
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
@@ -151,18 +152,32 @@ def _sorted(msgs):
     return sorted(msgs, key=stamp)
 
 
-def read_recording(bag_dir: str | os.PathLike) -> Recording:
-    """Deserialise the analysed topics of a bag into a Recording."""
+def _bag_topics(bag_dir: Path, wanted: set[str]) -> list[str] | None:
+    """The bag's full topic names with these short names (None: no metadata.yaml to ask)."""
+    from snake_record.errors import BagError
+    from snake_record.metadata import METADATA_FILE, read_metadata
+
+    if not (bag_dir / METADATA_FILE).exists():
+        return None
+    try:
+        return [t.name for t in read_metadata(bag_dir).topics if _short(t.name) in wanted]
+    except (BagError, OSError):
+        return None
+
+
+def read_recording(bag_dir: str | os.PathLike, wanted: Iterable[str] | None = None) -> Recording:
+    """Deserialise the analysed topics of a bag (or only `wanted`, short names) into a Recording."""
     from snake_record.bag import read_messages  # the recorder package's reader
     from snake_record.errors import BagError
 
     bag_dir = Path(bag_dir)
+    keys = set(BUILDERS) if wanted is None else set(wanted) & set(BUILDERS)
     by_topic: dict[str, list] = {}
     classes: dict[str, type] = {}
     try:
-        for m in read_messages(bag_dir):
+        for m in read_messages(bag_dir, _bag_topics(bag_dir, keys)):
             key = _short(m.topic)
-            if key not in BUILDERS:
+            if key not in keys:
                 continue
             cls = classes.get(m.type) or classes.setdefault(m.type, message_class(m.type))
             by_topic.setdefault(key, []).append(deserialize_message(m.data, cls))

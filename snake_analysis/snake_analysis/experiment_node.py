@@ -50,7 +50,8 @@ class ExperimentClient:
             signal_handler_options=SignalHandlerOptions.NO,
         )
         self.namespace = namespace.rstrip("/")
-        self.node = Node(name, namespace=namespace, context=self.context)
+        # No rosout: two clients in one process would register the same logger name.
+        self.node = Node(name, namespace=namespace, context=self.context, enable_rosout=False)
         self.gait: GaitState | None = None
         self._gait_lock = threading.Lock()
         self.node.create_subscription(GaitState, "gait_state", self._on_gait, 10)

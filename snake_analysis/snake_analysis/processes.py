@@ -28,6 +28,7 @@ class NodeProcess:
         if path is None:
             raise ProcessError(f"{executable} is not on PATH (source ros2_ws/setup.sh)")
         self.name = executable
+        self._interrupted = False
         self.log_path = log
         log.parent.mkdir(parents=True, exist_ok=True)
         self._log = open(log, "wb")  # noqa: SIM115 - closed in stop()
@@ -56,11 +57,18 @@ class NodeProcess:
                 f"{self.name} exited with code {self.popen.returncode}: {self.tail()}"
             )
 
+    def interrupt(self) -> None:
+        """SIGINT once, without waiting (stop() waits); a second SIGINT could cut a
+        node's own shutdown short (the recorder closing its bag)."""
+        if self.alive() and not self._interrupted:
+            self._interrupted = True
+            self.popen.send_signal(signal.SIGINT)
+
     def stop(self, timeout: float = STOP_TIMEOUT_S) -> int:
         """SIGINT, wait; SIGTERM then SIGKILL only if it hangs. Returns the exit code."""
         try:
             if self.alive():
-                self.popen.send_signal(signal.SIGINT)
+                self.interrupt()
                 try:
                     self.popen.wait(timeout)
                 except subprocess.TimeoutExpired:

@@ -159,9 +159,13 @@ def run_graph(
         codes = {}
         if client is not None:
             client.close()
-        for name in ("gait_planner", "kinematic_sim", "recorder"):
-            if name in procs:
-                codes[name] = procs[name].stop()
+        # The commanders first (together), the recorder last, so it sees the end.
+        for group in (("gait_planner", "kinematic_sim"), ("recorder",)):
+            running = [procs[n] for n in group if n in procs]
+            for p in running:
+                p.interrupt()
+            for p in running:
+                codes[p.name] = p.stop()
         # Without the recorder's own success there is no bag worth analysing.
     bad = {n: c for n, c in codes.items() if c not in (0, None)}
     if bad:
