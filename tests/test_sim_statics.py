@@ -143,3 +143,35 @@ def test_wall_friction_holds_an_anchored_body_on_a_slope():
         results[torque] = (snap.head_x - start, holds)
         assert (abs(snap.head_x - start) < 1e-9) == holds
     assert results[3.0][1] and not results[0.005][1]
+
+
+def test_circular_pipe_groove_raises_the_slope_a_straight_robot_holds_on():
+    """In the tube the support normals are inclined by gamma = asin(w/d): they sum to
+    W cos(a) / cos(gamma), so a straight robot holds up to tan(a) = mu / cos(gamma)."""
+    mu, gamma = 0.40, math.asin(0.08 / 0.12)
+    limit = math.degrees(math.atan(mu / math.cos(gamma)))
+    for shape, slope, slides in (
+        ("circular", limit - 0.5, False),
+        ("circular", limit + 0.5, True),
+        ("rectangular", limit - 0.5, True),  # flat floor: tan(a) > mu already
+    ):
+        cfg = SimConfig.from_params({"pipe.shape": shape, "pipe.slope_deg": slope})
+        snap = settle(SnakeSim(cfg), np.zeros(7), np.zeros(7), seconds=0.2)
+        assert (snap.head_x < -1e-6) == slides, (shape, slope)
+
+
+def test_circular_wall_contact_carries_the_wedge_normal():
+    """A pressed module in the tube: wall normal = lambda / cos(beta) per end."""
+    cfg = SimConfig.from_params({"pipe.shape": "circular", "robot.module_count": 4})
+    sim = SnakeSim(cfg)
+    phi = math.asin(cfg.pipe.clearance / cfg.module_length)
+    th = np.array([0.0, phi + 0.2, -(phi + 0.2), phi + 0.2])
+    snap = settle(sim, np.diff(th), np.zeros(3), seconds=0.5)
+    lam = snap.point_force
+    assert lam.sum() > 0
+    beta = cfg.pipe.wall_incline
+    weight = 0.271 * GRAVITY
+    lateral = lam[0::2] + lam[1::2]
+    lifted = lateral * math.tan(beta) > weight
+    expected = np.where(lifted, np.hypot(lateral, weight), lateral / math.cos(beta))
+    assert snap.normal_force == pytest.approx(expected, rel=1e-9, abs=1e-9)
