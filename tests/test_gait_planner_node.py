@@ -334,3 +334,29 @@ def test_a_new_rate_when_idle_restarts_the_stream_at_that_rate(graph):
     assert np.median(np.diff(stamps)) == pytest.approx(1 / 40.0, rel=0.1)
     refused = set_parameter(graph, "gait.rate_hz", 0.0)
     assert not refused.successful and "gait.rate_hz" in refused.reason
+
+
+def test_closed_loop_with_kinematic_sim_advances_eq1(graph):
+    """The whole loop on sim time: kinematic_sim (its own process, owning /clock) measures
+    the joints, pressing anchors stop at the walls, and the phases wait for them."""
+    from snake_msgs.msg import BodyState
+
+    shared_params = {
+        "use_sim_time": True,
+        "robot.servo_torque": 20.0,  # ideal anchoring: strong servos, high friction
+        "friction.mu_coulomb": 1.0,
+    }
+    graph.start("kinematic_sim", params=dict(shared_params, **{"sim.mode": "fast"}))
+    start(graph, **{"use_sim_time": True, "gait.closed_loop": True, "gait.phase_timeout_s": 5.0})
+    plan = build_plan(resolve_gait({}))
+    bodies = graph.subscribe("/snake/body_state", BodyState, QoSProfile(depth=10))
+    goal = Goal(graph, cycles=2)
+    wait_until(lambda: any(fb.cycle == 1 for fb in goal.feedback) and bodies, 60.0, "cycle 1")
+    head_at_cycle_start = bodies[-1].head_x
+    result = goal.result(timeout=120.0).result
+    assert result.success, result.message
+    wait_until(lambda: bodies[-1].header.stamp != bodies[-2].header.stamp, 10.0, "a new body_state")
+    advance = bodies[-1].head_x - head_at_cycle_start
+    # from the start of cycle 1 (after the approach) to the end of cycle 2
+    assert advance == pytest.approx(2 * plan.predicted_cycle_distance, rel=0.02)
+    goal.destroy()

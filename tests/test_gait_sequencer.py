@@ -58,15 +58,22 @@ def test_closed_loop_waits_for_slow_actuators_and_never_runs_ahead():
             phase_begins[(cycle, phase)] = (t, q.copy())
         q = first_order_actuators(q, step.q, DT, speeds)
     assert seq.status == SUCCEEDED
-    # every phase began only once the joints were at the previous phase's end
+    # every phase began only once the joints were at the previous phase's end (for a
+    # pressing joint: anywhere from where it touches the wall to its command)
+    tolerance = np.array([0.03] * 7 + [0.002] * 7) + 1e-12
     for (_cycle, phase), (_, q_at) in phase_begins.items():
-        previous = plan.phases[phase - 2].q_end if phase > 1 else plan.start
-        half = q_at.size // 2
-        assert np.all(np.abs(q_at[:half] - previous[:half]) <= 0.03 + 1e-12)
-        assert np.all(np.abs(q_at[half:] - previous[half:]) <= 0.002 + 1e-12)
+        previous = plan.phases[phase - 2] if phase > 1 else plan.transition(plan.start)
+        low, high = previous.arrival
+        assert np.all(q_at >= low - tolerance) and np.all(q_at <= high + tolerance)
     # so the run took at least as long as these actuators need for every phase,
     # longer than the plan's own timing
-    needed = sum(np.max(np.abs(p.q_end - p.q_start) / speeds) for p in plan.phases)
+    needed = sum(
+        np.max(
+            np.maximum(np.abs(p.q_end - p.q_start) - (p.arrival[1] - p.arrival[0]) - tolerance, 0)
+            / speeds
+        )
+        for p in plan.phases
+    )
     assert t >= needed - 2 * DT
     assert needed > plan.cycle_duration + plan.transition(plan.start).duration
 
@@ -137,3 +144,35 @@ def test_commands_stay_within_limits_from_any_start():
     assert np.all(q >= plan.lower) and np.all(q <= plan.upper)
     with pytest.raises(ValueError, match="cycles"):
         Sequencer(plan, 0, plan.start, 0.0, Sequencing())
+
+
+def test_a_pressing_anchor_stopped_by_the_wall_counts_as_arrived():
+    plan = build_plan(resolve_gait({"gait.anchor_preload": 0.1}))
+    tight = Sequencing(closed_loop=True, tolerance_rad=0.01, timeout_s=1.0)
+
+    def run_against(robot):
+        """Joints that reach each phase's end as robot(phase) says."""
+        seq = Sequencer(plan, 1, plan.start, 0.0, tight)
+        t, phase = 0.0, plan.transition(plan.start)
+        while seq.status == RUNNING and t < 100.0:
+            t += DT
+            step = seq.step(t, robot(phase))
+            if step.started and step.started[-1][1] > 0:
+                phase = plan.phases[step.started[-1][1] - 1]
+        return seq
+
+    # the walls stop the pressing joints where they touch: 0.1 rad short of the command
+    at_walls = run_against(lambda phase: phase.reach_end)
+    assert at_walls.status == SUCCEEDED, at_walls.message
+    assert any(np.max(np.abs(p.q_end - p.reach_end)) > 0.09 for p in plan.phases)
+
+    # a joint short of the wall as well has not arrived
+    def short(phase):
+        q = phase.reach_end.copy()
+        low, high = phase.arrival
+        pressing = np.nonzero(high - low > 0.05)[0]
+        q[pressing] += np.where(phase.q_end[pressing] > q[pressing], -0.05, 0.05)
+        return q
+
+    stuck = run_against(short)
+    assert stuck.status == ABORTED and " to " in stuck.message

@@ -47,12 +47,24 @@ class Phase:
     q_end: np.ndarray
     anchored: tuple[bool, ...]  # per module, head first: held against the walls / static
     shape_end: np.ndarray | None = None  # q_end without the press/release layer
+    # q_end with pressing anchors at the walls instead of beyond them: what a robot
+    # whose servos press against the walls reaches (closed-loop arrival)
+    reach_end: np.ndarray | None = None
     coefficients: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
         object.__setattr__(
             self, "coefficients", quintic_coefficients(self.q_start, self.q_end, self.duration)
         )
+
+    @property
+    def arrival(self) -> tuple[np.ndarray, np.ndarray]:
+        """(low, high) per joint: the joints have arrived at the phase end when within them.
+
+        A pressing anchor stops at the wall (reach_end) short of its command (q_end);
+        anything between the two counts as there."""
+        reach = self.q_end if self.reach_end is None else self.reach_end
+        return np.minimum(reach, self.q_end), np.maximum(reach, self.q_end)
 
     def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """q, qd, qdd at phase-local times t (clipped to [0, duration]); like GaitPlan.sample."""
@@ -126,11 +138,13 @@ class GaitPlan:
     def transition(self, q_from, q_to=None, name: str = "approach") -> Phase:
         """A speed-limited phase from q_from (clipped into the limits) to q_to (cycle start)."""
         target = self.start if q_to is None else self.clip(q_to)
+        reach = self.phases[-1].reach_end if q_to is None else None
         source = self.clip(q_from)
         duration = max(
             rest_to_rest_duration(source, target, self.speed_limits), self.settings.min_phase_s
         )
-        return Phase(0, name, duration, source, target, (False,) * self.geometry.module_count)
+        modules = self.geometry.module_count
+        return Phase(0, name, duration, source, target, (False,) * modules, reach_end=reach)
 
 
 def build_plan(
@@ -150,7 +164,7 @@ def build_plan(
     extra: dict[str, Any] = {}
     if settings.pattern == "concertina":
         shapes = concertina.ConcertinaShapes(geometry, settings)
-        keyframes, names, masks, plain = _concertina_keyframes(shapes)
+        keyframes, names, masks, plain, reach = _concertina_keyframes(shapes)
         distance = shapes.cycle_gain()
         extra = {
             "fit_error": shapes.anchor.fit.fit_error,
@@ -158,14 +172,23 @@ def build_plan(
         }
     elif settings.pattern == "rectilinear":
         keyframes, names, masks = rectilinear.keyframes(geometry)
-        plain = keyframes
+        plain = reach = keyframes
         distance = geometry.linear_protrusion
     else:
         raise GeometryError(f"gait.pattern {settings.pattern!r} is not concertina or rectilinear")
     _check_limits(keyframes, lower, upper, names)
     durations = _durations(keyframes, speeds, settings.min_phase_s, names, phase_durations)
     phases = tuple(
-        Phase(i + 1, names[i], durations[i], keyframes[i], keyframes[i + 1], masks[i], plain[i + 1])
+        Phase(
+            i + 1,
+            names[i],
+            durations[i],
+            keyframes[i],
+            keyframes[i + 1],
+            masks[i],
+            plain[i + 1],
+            reach[i + 1],
+        )
         for i in range(len(names))
     )
     return GaitPlan(
@@ -190,9 +213,11 @@ def _concertina_keyframes(shapes: concertina.ConcertinaShapes):
     ]
     keyframes = [shapes.q(*state) for state in states]
     plain = [shapes.q(tilted, concertina.TOUCH, concertina.TOUCH) for tilted, _, _ in states]
+    touch = {concertina.PRESS: concertina.TOUCH}
+    reach = [shapes.q(tilted, touch.get(f, f), touch.get(r, r)) for tilted, f, r in states]
     names = [row[0] for row in concertina.CYCLE]
     masks = [lay.mask(row[4], row[5]) for row in concertina.CYCLE]
-    return keyframes, names, masks, plain
+    return keyframes, names, masks, plain, reach
 
 
 def _check_limits(keyframes, lower, upper, names) -> None:

@@ -172,8 +172,9 @@ class Sequencer:
             return "no joint_states received"
         measured = np.asarray(measured, float)
         target = self._phase.q_end
+        low, high = self._phase.arrival
         half = target.size // 2
-        error = np.abs(measured - target)
+        error = np.maximum(low - measured, measured - high)  # 0 or less: within the band
         tolerance = np.concatenate(
             [
                 np.full(half, self.sequencing.tolerance_rad),
@@ -186,9 +187,14 @@ class Sequencer:
         ratio = np.where(bad, np.nan_to_num(error / tolerance, nan=np.inf), 0.0)
         j = int(np.argmax(ratio))
         unit = "rad" if j < half else "m"
+        wanted = (
+            f"{target[j]:.4g}"
+            if np.isclose(low[j], high[j], rtol=0.0, atol=1e-12)
+            else f"{low[j]:.4g} to {high[j]:.4g}"  # a pressing anchor: wall to command
+        )
         return (
             f"{self.plan.joint_names[j]} is {measured[j]:.4g} {unit}, "
-            f"{target[j]:.4g} {unit} expected (tolerance {tolerance[j]:.4g} {unit})"
+            f"{wanted} {unit} expected (tolerance {tolerance[j]:.4g} {unit})"
         )
 
     def _abort(self, off: str) -> None:
