@@ -467,10 +467,15 @@ def test_a_full_disk_while_recording_is_reported_and_earlier_files_stay_readable
     pub = graph.node.create_publisher(JointState, "/snake/joint_states", RELIABLE)
     args = ["--ros-args", "-p", f"recorder.output:={bag}",
             "-p", "recorder.topics:=[/snake/joint_states]", "-p", "recorder.compression:=none",
-            "-p", "recorder.max_bag_size:=8000", "-p", "recorder.diagnostics_period_s:=0.2"]  # fmt: skip
+            "-p", "recorder.diagnostics_period_s:=0.2", "-p", "recorder.flush_interval_s:=0.1"]  # fmt: skip
     recorder = graph.start(sys.executable, "-c", FULL_DISK, *args, ros=False)
     recorder.wait_for_output("subscribed to /snake/joint_states", timeout=20)
     wait_until(lambda: pub.get_subscription_count() >= 1, 10, "the recorder's subscription")
+    for part in range(2):  # two small files, closed by the split service
+        for _ in range(5):
+            pub.publish(JointState(name=["early"], position=[float(part)]))
+        status_values(graph, lambda v, n=5 * (part + 1): v.get("messages") == str(n))
+        assert graph.call("/snake/recorder/split", Trigger).success
     big = JointState(name=[f"j{i}" for i in range(100)], position=[1.0] * 100)
     with Stream(lambda _i: pub.publish(big), rate_hz=200.0):
         msg = graph.wait_for_message(
@@ -478,16 +483,14 @@ def test_a_full_disk_while_recording_is_reported_and_earlier_files_stay_readable
             lambda m: any(s.level == DiagnosticStatus.ERROR for s in m.status), timeout=30,
         )  # fmt: skip
     (status,) = msg.status
-    assert "File too large" in status.message
+    assert "full_2.mcap" in status.message and "File too large" in status.message
     recorder.expected_exit = 1
     assert recorder.stop() == 1
     assert "recording stopped: writing" in recorder.output()
     assert "Traceback" not in recorder.output()
-    files = sorted(bag.glob("full_*.mcap"), key=lambda p: int(p.stem.split("_")[1]))
-    assert len(files) >= 2
-    for path in files[:-1]:  # closed by a split before the error: complete as they are
+    for path in (bag / "full_0.mcap", bag / "full_1.mcap"):  # complete as they are
         with AnyReader([path]) as reader:
-            assert sum(1 for _ in reader.messages()) > 0
+            assert sum(1 for _ in reader.messages()) == 5
 
 
 def test_messages_the_recorder_misses_are_counted_as_lost(graph, tmp_path):

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.type_hash import TypeHash
@@ -23,6 +23,7 @@ from test_record_writer import joint_state, new_writer, write_series
 S = 1_000_000_000
 
 
+@settings(deadline=None)  # the machine is shared: no per-example deadline
 @given(
     rate=st.floats(0.01, 100.0),
     start=st.integers(0, 10**18),

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 import yaml
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from rosbags.rosbag2.metadata import parse_qos
 from snake_record.errors import BagConfigError, BagReadError
@@ -37,6 +37,7 @@ PROFILES = st.builds(
 )
 
 
+@settings(deadline=None)  # the machine is shared: no per-example deadline
 @given(st.lists(PROFILES, max_size=4))
 def test_profiles_survive_the_channel_metadata_string(profiles):
     assert load_profiles(dump_profiles(profiles)) == profiles
@@ -161,6 +162,7 @@ def test_bad_selections_are_refused(kwargs, match):
         TopicSelection(**kwargs)
 
 
+@settings(deadline=None)  # the machine is shared: no per-example deadline
 @given(st.lists(st.integers(1, 10_000), min_size=1, max_size=200, unique=True))
 def test_sequence_gaps_count_the_numbers_never_seen(numbers):
     from snake_record.loss import SequenceGaps

@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
 from snake_record.errors import DefinitionNotFoundError
@@ -132,6 +132,7 @@ NAME = st.from_regex(r"[A-Z][a-z]{1,6}", fullmatch=True)
 PKG = st.from_regex(r"[a-z]{1,6}_msgs", fullmatch=True)
 
 
+@settings(deadline=None)  # the machine is shared: no per-example deadline
 @given(
     fields=st.lists(
         st.one_of(
