@@ -35,10 +35,15 @@ def run(*args, timeout=240):
     return res
 
 
+OBSTACLE_X = 0.7  # m: the pipe end within the head sensor's 0.8 m over both cycles
+RANGE_NOISE = 0.002  # m, the sim's default sensor noise
+
+
 @pytest.fixture(scope="module")
 def locomotion_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("loco") / "out"
-    res = run("snake-experiment", "locomotion", "--cycles", "2", "--out", str(out))
+    res = run("snake-experiment", "locomotion", "--cycles", "2", "--out", str(out),
+              f"--param=sim.obstacle_x:={OBSTACLE_X}")  # fmt: skip
     return out, res
 
 
@@ -85,6 +90,24 @@ def test_analysing_the_bag_twice_gives_the_same_result(locomotion_run, tmp_path)
     assert a == (tmp_path / "b" / "summary.json").read_text()
     # ... and the same as the experiment's own analysis, parameters included.
     assert json.loads(a) == json.loads((out / "summary.json").read_text())
+
+
+def test_driver_topics_alone_give_the_advance_from_head_range(locomotion_run):
+    # The real robot's bag has no body_state: the same bag read without it.
+    from snake_analysis.conversions import read_recording
+
+    from snake_analysis import locomotion
+
+    out, _ = locomotion_run
+    truth = locomotion.analyse(read_recording(out / "bag"))
+    robot = locomotion.analyse(read_recording(out / "bag", ("gait_state", "head_range")))
+    assert [r.source for r in robot] == ["head_range", "head_range"]
+    # docs/experiments.md: about 1.8 sigma / sqrt(n) per cycle (n readings per
+    # +-0.1 s window at 100 Hz); 4 times that as the bound.
+    n = 2 * locomotion.RANGE_WINDOW_S * 100 + 1
+    bound = 4 * 1.8 * RANGE_NOISE / math.sqrt(n)
+    for r, t in zip(robot, truth, strict=True):
+        assert abs(r.head_advance_m - t.head_advance_m) < bound
 
 
 def test_ctrl_c_stops_the_nodes_and_keeps_the_bag(tmp_path):

@@ -103,7 +103,7 @@ def _locomote_drive(pattern: str, cycles: int, label: str, progress: Progress, t
     def drive(client, abort, check):
         def feedback(fb):
             progress.status(label, f"cycle {fb.cycle}/{cycles} phase {fb.phase}"
-                            f"  predicted {fb.distance:.3f} m")  # fmt: skip
+                            f"  ({fb.distance:.3f} m done, predicted)")  # fmt: skip
 
         result = client.locomote(pattern, cycles, timeout, abort, feedback, check)
         progress.status(label, f"{result.cycles_completed} cycles done")
