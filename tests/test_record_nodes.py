@@ -398,7 +398,9 @@ def test_player_step_resume_and_loop(graph, tmp_path):
 def test_sigterm_finishes_the_bag(graph, tmp_path):
     bag = tmp_path / "term"
     pub = graph.node.create_publisher(JointState, "/snake/joint_states", RELIABLE)
-    recorder = start_recorder(graph, bag, ["joint_states"])  # relative: in /snake
+    recorder = start_recorder(  # a relative topic name: in the node's namespace /snake
+        graph, bag, ["joint_states"], **{"recorder.custom_data": ["operator=ana", "run=7"]}
+    )
     wait_subscribed(recorder, ["/snake/joint_states"])
     wait_until(lambda: pub.get_subscription_count() >= 1, 10, "the recorder's subscription")
     for i in range(50):
@@ -406,6 +408,7 @@ def test_sigterm_finishes_the_bag(graph, tmp_path):
     status_values(graph, lambda v: v.get("messages") == "50")
     assert recorder.stop(sig=signal.SIGTERM) == 0
     assert read_metadata(bag).message_count == 50
+    assert read_metadata(bag).custom_data == {"operator": "ana", "run": "7"}
     assert len(rosbags_decode(bag)["/snake/joint_states"]) == 50
 
 
@@ -417,6 +420,8 @@ def test_bad_output_and_bad_parameters_exit_with_a_clear_error(graph, tmp_path):
         ({"recorder.output": str(tmp_path / "b")}, "nothing to record"),
         ({"recorder.output": str(tmp_path / "c"), "recorder.all": True,
           "recorder.compression": "gzip"}, "compression"),
+        ({"recorder.output": str(tmp_path / "d"), "recorder.all": True,
+          "recorder.custom_data": ["no equals sign"]}, "key=value"),
     ]  # fmt: skip
     for params, reason in cases:
         proc = graph.start("recorder", params=params)

@@ -111,9 +111,21 @@ SPECS = [
 ARRAYS = {
     "recorder.topics": "topics to record (absolute names, or relative to the namespace)",
     "recorder.exclude": "topics never to record",
+    "recorder.custom_data": "key=value pairs for metadata.yaml's custom_data",
 }
 MAX_BEFORE_CLOCK = 100_000  # messages kept while use_sim_time has no /clock yet
 RECORDING, PAUSED, STOPPED, FAILED = "recording", "paused", "stopped", "failed"
+
+
+def parse_custom_data(items: list[str]) -> dict[str, str]:
+    """['operator=ana', 'pipe=PVC 120'] -> {'operator': 'ana', 'pipe': 'PVC 120'}."""
+    data = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise BagConfigError(f"recorder.custom_data entry {item!r} is not key=value")
+        data[key.strip()] = value
+    return data
 
 
 def default_bag_name() -> str:
@@ -135,6 +147,7 @@ class RecorderNode(Node):
             exclude_regex=self.params["recorder.exclude_regex"],
             include_hidden=self.params["recorder.include_hidden"],
         )
+        self.custom_data = parse_custom_data(self.params["recorder.custom_data"])
         self.definitions = DefinitionSource()
         # Receive time is the middleware's stamp, unless the graph runs on /clock.
         self._sim_time = bool(self.get_parameter("use_sim_time").value)
@@ -194,6 +207,7 @@ class RecorderNode(Node):
             max_bag_size=self.params["recorder.max_bag_size"],
             max_bag_duration_ns=int(self.params["recorder.max_bag_duration"] * 1e9),
             chunk_size=self.params["recorder.chunk_size"],
+            custom_data=self.custom_data,
             on_split=lambda path: self.log().info(f"split: closed {path}"),
         )
         writer.open()
