@@ -110,7 +110,8 @@ def test_driver_topics_alone_give_the_advance_from_head_range(locomotion_run):
         assert abs(r.head_advance_m - t.head_advance_m) < bound
 
 
-def test_ctrl_c_stops_the_nodes_and_keeps_the_bag(tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_ctrl_c_stops_the_nodes_and_keeps_the_bag(tmp_path, sig):
     out = tmp_path / "out"
     log = tmp_path / "stderr.txt"
     with open(log, "w") as err:
@@ -121,14 +122,14 @@ def test_ctrl_c_stops_the_nodes_and_keeps_the_bag(tmp_path):
         )
         try:
             wait_until(lambda: "cycle 1/5" in log.read_text(), 120, "the first cycle")
-            proc.send_signal(signal.SIGINT)
+            proc.send_signal(sig)
             code = proc.wait(60)
         finally:
             if proc.poll() is None:
                 proc.kill()
     text = log.read_text()
     assert code == 130, text
-    assert "interrupted" in text.splitlines()[-1]
+    assert ("interrupted" if sig == signal.SIGINT else "terminated") in text.splitlines()[-1]
     assert "Traceback" not in text
     bag = out / "bag"
     with AnyReader([bag]) as reader:
@@ -136,3 +137,6 @@ def test_ctrl_c_stops_the_nodes_and_keeps_the_bag(tmp_path):
     for node in ("recorder", "kinematic_sim", "gait_planner"):
         node_log = (out / "logs" / "bag" / f"{node}.log").read_text()
         assert "Traceback" not in node_log, node_log
+    # no node outlives the runner (they run in their own sessions)
+    ps = subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout
+    assert str(out / "bag") not in ps

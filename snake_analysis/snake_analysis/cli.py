@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import os
 import queue
+import signal
 import sys
 import threading
 from collections.abc import Sequence
@@ -272,9 +273,20 @@ def _fail(prog: str, message: str, code: int = EXIT_FAIL) -> int:
     return code
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM: the same clean stop as Ctrl-C (the nodes run in their own sessions
+    and would otherwise outlive the runner)."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
 def experiment_main(argv: Sequence[str] | None = None) -> int:
     args = experiment_parser().parse_args(argv)
     prog = "snake-experiment"
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         params = user_params(args.param)
         if args.cycles is not None and args.cycles < 1:
@@ -293,8 +305,9 @@ def experiment_main(argv: Sequence[str] | None = None) -> int:
         bags = run_all(runs, out, args.jobs, progress)
         progress.done(args.kind, f"recorded {len(bags)} bag(s); analysing")
         summary = _analyse(args.kind, bags, out, args)
-    except KeyboardInterrupt:
-        return _fail(prog, f"interrupted; nodes stopped, bags so far kept in {out}",
+    except KeyboardInterrupt as exc:
+        how = "terminated" if isinstance(exc, Terminated) else "interrupted"
+        return _fail(prog, f"{how}; nodes stopped, bags so far kept in {out}",
                      EXIT_INTERRUPTED)  # fmt: skip
     except (ProcessError, NoFreeDomainError, RecordingError, OSError, ValueError) as exc:
         return _fail(prog, exc)
