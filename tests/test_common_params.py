@@ -15,7 +15,7 @@ from snake_common.params import (
     parse_assignment,
     resolve,
 )
-from snake_common.ros_params import declare
+from snake_common.ros_params import current, declare
 
 NUMERIC = [s for s in SHARED if s.kind in (int, float) and s.min is not None]
 
@@ -143,6 +143,31 @@ def test_declared_parameters_carry_descriptors_and_refuse_bad_changes(node):
 
     accepted = node.set_parameters([Parameter("pipe.diameter", value=0.2)])[0]
     assert accepted.successful and node.get_parameter("pipe.diameter").value == 0.2
+
+    whole = node.set_parameters([Parameter("pipe.diameter", value=1)])[0]
+    assert whole.successful and current(node)["pipe.diameter"] == 1.0
+    text = node.set_parameters([Parameter("pipe.diameter", value="0.3")])[0]
+    assert not text.successful and "not a number" in text.reason
+    assert current(node)["pipe.diameter"] == 1.0
+
+
+def test_an_integer_given_for_a_float_is_taken_and_a_string_refused():
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        good = rclpy.create_node(
+            "ints", context=context, parameter_overrides=[Parameter("pipe.diameter", value=1)]
+        )
+        assert declare(good, SHARED)["pipe.diameter"] == 1.0
+        good.destroy_node()
+        bad = rclpy.create_node(
+            "strs", context=context, parameter_overrides=[Parameter("pipe.diameter", value="x")]
+        )
+        with pytest.raises(ParameterError, match=r"strs: pipe\.diameter: 'x' is not a number"):
+            declare(bad, SHARED)
+        bad.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
 
 
 @given(

@@ -14,14 +14,18 @@ from rcl_interfaces.msg import (
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from snake_common.params import SHARED, ParameterError, ParamSpec
+from snake_common.params import KIND_WORDS, SHARED, ParameterError, ParamSpec
 
 
 def descriptor(spec: ParamSpec, read_only: bool = False) -> ParameterDescriptor:
     text = spec.description + (f" [{spec.unit}]" if spec.unit else "")
     if spec.choices:
         text += " (one of: " + ", ".join(c or '""' for c in spec.choices) + ")"
-    desc = ParameterDescriptor(description=text, read_only=read_only)
+    # Floats accept integers (`-p pipe.diameter:=1` is what people type); the
+    # validator below still refuses strings and booleans for them.
+    desc = ParameterDescriptor(
+        description=text, read_only=read_only, dynamic_typing=spec.kind is float
+    )
     # A NaN default ("preset") cannot sit inside a ROS range, so those ranges are
     # enforced by the on-set validator only.
     nan_default = isinstance(spec.default, float) and math.isnan(spec.default)
@@ -56,7 +60,7 @@ def declare(
     values = {s.name: spec_value(node, s) for s in specs}
     for spec in specs:
         try:
-            spec.check(values[spec.name])
+            values[spec.name] = checked(spec, values[spec.name])
         except ParameterError as exc:
             raise ParameterError(f"{node.get_name()}: {exc}") from None
     if extra_check is not None:
@@ -71,7 +75,7 @@ def declare(
             if spec is None:
                 continue
             try:
-                proposed[param.name] = spec.coerce(param.value)
+                proposed[param.name] = checked(spec, param.value)
             except ParameterError as exc:
                 return SetParametersResult(successful=False, reason=str(exc))
         if extra_check is not None:
@@ -82,6 +86,15 @@ def declare(
 
     node.add_on_set_parameters_callback(on_set)
     return values
+
+
+def checked(spec: ParamSpec, value):
+    """value validated without the string conversions a command line needs."""
+    if spec.kind is float and (isinstance(value, bool) or not isinstance(value, (int, float))):
+        raise ParameterError(f"{spec.name}: {value!r} is not a number")
+    if spec.kind is not float and spec.kind is not type(value):
+        raise ParameterError(f"{spec.name}: {value!r} is not {KIND_WORDS[spec.kind]}")
+    return spec.coerce(value)
 
 
 def spec_value(node: Node, spec: ParamSpec):
