@@ -34,6 +34,19 @@ def test_bad_experiment_arguments_exit_2_with_one_line(tmp_path, args, needle):
     assert not out.exists()  # nothing started, nothing written
 
 
+@pytest.mark.parametrize(
+    ("kind", "param", "flag"),
+    [
+        ("stability", "pipe.slope_deg:=10", "--slopes"),
+        ("rectilinear", "pipe.surface:=oil", "--surfaces"),
+    ],
+)
+def test_a_swept_parameter_is_set_by_its_flag(tmp_path, kind, param, flag):
+    res = run("snake-experiment", kind, "--out", str(tmp_path / "o"), "--param", param)
+    assert res.returncode == 2
+    assert flag in one_line(res.stderr)
+
+
 def test_out_is_required():
     res = run("snake-experiment", "locomotion")
     assert res.returncode == 2

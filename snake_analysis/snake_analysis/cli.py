@@ -154,9 +154,24 @@ def _friction_drive(profile, names, label, progress, timeout):
     return drive
 
 
+# Parameters an experiment sweeps itself, and the flag that sets them instead.
+SWEPT = {
+    "rectilinear": {"pipe.surface": "--surfaces"},
+    "stability": {
+        "pipe.shape": "--pipes",
+        "pipe.slope_deg": "--slopes",
+        "supply_voltage": "--voltages",
+        "gait.anchor_curve": "--curves",
+    },
+}
+
+
 def build_runs(args, params: dict, progress: Progress) -> list[RunSpec]:
     kind = args.kind
     timeout = args.timeout
+    for name, flag in SWEPT.get(kind, {}).items():
+        if name in params:
+            raise UsageError(f"{kind} sweeps {name}: use {flag} instead of --param {name}")
     if kind == "locomotion":
         cycles = args.cycles or 3
         p = experiment_params(params, {})
