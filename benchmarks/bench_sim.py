@@ -14,6 +14,7 @@ import math
 import time
 
 import numpy as np
+from snake_sim.blas import limit_threads
 from snake_sim.keyposes import KeyposeDrive, concertina_keyposes
 from snake_sim.model import SimConfig, SnakeSim
 
@@ -73,6 +74,7 @@ def node_rtf(with_planner: bool) -> float:
 
 
 def run() -> list[dict]:
+    limit_threads(1)  # as the node does (snake_sim.blas)
     rows = []
     rtf = {n: core_rtf(n) for n in SIZES}
     for n in SIZES:

@@ -36,18 +36,10 @@ def advances(d_over_l, protrusion, cycles=2):
     sim = SnakeSim(SimConfig.from_params(over))
     names = list(plan.joint_names)
     approach = plan.transition(np.zeros(len(names)))
-    t = 0.0
-    while t < approach.duration + 0.5:
-        t += DT
-        sim.set_command(names, list(np.ravel(approach.sample(t)[0])))
-        sim.step(DT)
+    sim.follow(names, lambda t: approach.sample(t)[0], approach.duration + 0.5, DT)
     heads = [sim.snapshot.head_x]
     for _ in range(cycles):
-        t = 0.0
-        while t < plan.cycle_duration - 1e-9:
-            t = min(t + DT, plan.cycle_duration)
-            sim.set_command(names, list(np.ravel(plan.sample(t)[0])))
-            sim.step(DT)
+        sim.follow(names, lambda t: plan.sample(t)[0], plan.cycle_duration, DT)
         heads.append(sim.snapshot.head_x)
     return np.diff(heads)
 

@@ -17,35 +17,29 @@ from snake_sim.model import GRAVITY, SimConfig, SnakeSim
 DT = 0.02
 
 
-def run_plan(over, cycles=1, watch=None):
-    """Drive the sim with the plan of `over`; return (head advance per cycle, min velocity
-    of a module the plan holds static, per-phase displacement of module `watch`)."""
+def run_plan(over, cycles=1):
+    """Drive the sim with the plan of `over`; return (head advance per cycle, least
+    velocity of a module the plan holds static, per-phase module displacements, plan)."""
     plan = build_plan(resolve(over))
     sim = SnakeSim(SimConfig.from_params(over))
     names = list(plan.joint_names)
     approach = plan.transition(np.zeros(len(names)))
-    t = 0.0
-    while t < approach.duration + 0.5:
-        t += DT
-        sim.set_command(names, list(np.ravel(approach.sample(t)[0])))
-        sim.step(DT)
+    sim.follow(names, lambda t: approach.sample(t)[0], approach.duration + 0.5, DT)
     start = sim.snapshot.head_x
-    back = 0.0
+    back = [0.0]
     moves = []
     for _ in range(cycles):
         for phase in plan.phases:
             before = sim.snapshot.module_x.copy()
-            static = ~np.array(phase.anchored) if watch is None else None
-            t = 0.0
-            while t < phase.duration - 1e-9:
-                t = min(t + DT, phase.duration)
-                sim.set_command(names, list(np.ravel(phase.sample(t)[0])))
-                snap = sim.step(DT)
-                if static is not None:
-                    held = np.array(phase.anchored)
-                    if held.any():
-                        back = min(back, float(snap.velocity[held].min()))
+            held = np.array(phase.anchored)
+
+            def watch_held(snap, held=held):
+                if held.any():
+                    back[0] = min(back[0], float(snap.velocity[held].min()))
+
+            sim.follow(names, lambda t, p=phase: p.sample(t)[0], phase.duration, DT, watch_held)
             moves.append(sim.snapshot.module_x - before)
+    back = back[0]
     return (sim.snapshot.head_x - start) / cycles, back, moves, plan
 
 
@@ -115,7 +109,7 @@ def concertina_on_slope(slope, voltage, surface="dry"):
 
 def rear_anchor_slip(slope, voltage):
     """Displacement of the tail (anchored in 'push') while the front pushes forward."""
-    _, _, moves, plan = run_plan(concertina_on_slope(slope, voltage), watch=7)
+    _, _, moves, plan = run_plan(concertina_on_slope(slope, voltage))
     push = next(i for i, p in enumerate(plan.phases) if p.name == "push")
     return float(moves[push][-1])
 

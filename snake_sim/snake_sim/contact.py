@@ -28,6 +28,8 @@ from snake_sim import chain
 # the robot); small enough that the walls' forces balance to ~1e-4 N.
 RIGID_WEIGHT = 1e-4
 TOL_Y = 1e-10  # m: a constraint violated by more than this is added
+BATCH_ITERATIONS = 8
+REAR_SLACK = 1e-6  # m
 
 
 @dataclass
@@ -59,6 +61,9 @@ def solve_lateral(
     rigid = np.array([RIGID_WEIGHT * stiffness / length**2, RIGID_WEIGHT * stiffness])
     active = list(active or [])
     mu = np.zeros(0)
+    # A retracted rod puts B_i on F_{i+1}: the joint's housing (F_{i+1}, moving with
+    # the part behind the linear joint) meets the wall first, B_i only beyond it.
+    slack = np.tile(np.tile([0.0, REAR_SLACK], n_points // 2), 2)
     for _ in range(iterations):
         theta = chain.headings(theta0, q)
         ell = chain.segment_lengths(length, s)
@@ -72,7 +77,7 @@ def solve_lateral(
         dz_free = np.concatenate(([0.0, 0.0], err))
         # Constraint c: g_c . dz <= b_c; ids 0..P-1 the +D/2 wall, P..2P-1 the -D/2 wall.
         g = np.vstack((jac, -jac))
-        b = np.concatenate((half_width - y, half_width + y))
+        b = np.concatenate((half_width - y, half_width + y)) + slack
         active = _active_set(g, b, h_inv, dz_free, active)
         dz, mu = _solve_equality(g, b, h_inv, dz_free, active)
         y0 += dz[0]
@@ -115,10 +120,16 @@ def _active_set(g, b, h_inv, dz_free, warm):
         if k not in chosen or viol[c] > viol[chosen[k]]:
             chosen[k] = c
     active = sorted(chosen.values())
-    for _ in range(4 * g.shape[0]):
+    for iteration in range(4 * g.shape[0]):
         dz, mu = _solve_equality(g, b, h_inv, dz_free, active)
-        if mu.size and mu.min() < -1e-9 * max(1.0, np.abs(mu).max()):
-            active.pop(int(np.argmin(mu)))
+        negative = mu < -1e-9 * max(1.0, np.abs(mu).max()) if mu.size else mu.astype(bool)
+        if negative.any():
+            # Drop every pulling contact at once first (fast when many change in a
+            # step), then one at a time, which cannot cycle.
+            if iteration < BATCH_ITERATIONS:
+                active = [c for c, neg in zip(active, negative, strict=True) if not neg]
+            else:
+                active.pop(int(np.argmin(mu)))
             continue
         viol = g @ dz - b
         viol[active] = -np.inf

@@ -36,6 +36,7 @@ from visualization_msgs.msg import MarkerArray
 from snake_common import ros_params
 from snake_msgs.msg import BodyState, ModuleStateArray
 from snake_sim import conversions
+from snake_sim.blas import limit_threads
 from snake_sim.errors import CommandError, ConfigError
 from snake_sim.model import SimConfig, SnakeSim
 from snake_sim.settings import SIM
@@ -252,6 +253,7 @@ class KinematicSim(Node):
 
 
 def main(args=None) -> None:
+    limit_threads(1)
     rclpy.init(args=args)
     node = None
     code = 0

@@ -272,6 +272,18 @@ class SnakeSim:
         )
         return self._snapshot
 
+    def follow(self, names, positions_at, duration: float, dt: float, on_step=None) -> Snapshot:
+        """Command positions_at(t) at every step for t in (0, duration]; a trajectory
+        sampler (a gait plan's phase, a key-pose drive) driving the sim directly."""
+        t = 0.0
+        while t < duration - 1e-9:
+            t = min(t + dt, duration)
+            self.set_command(names, [float(v) for v in np.ravel(positions_at(t))])
+            snap = self.step(dt)
+            if on_step is not None:
+                on_step(snap)
+        return self.snapshot
+
     # pieces ----------------------------------------------------------------------
     def _relative_x(self, theta0, q, s):
         """x of the contact points and of the module centres, head front at 0."""
