@@ -36,9 +36,9 @@ def test_locomote_goal_moves_the_simulated_robot_by_eq1(graph):
     clock = graph.subscribe("/clock", Clock)
     gait = graph.subscribe(f"{NS}/gait_state", GaitState, qos=100)
     graph.start("kinematic_sim", params=params).wait_for_output("ready", timeout=30)
-    # Open loop: a pressing anchor never reaches its commanded (beyond the wall) angle,
-    # which gait_planner's closed-loop phase check reads as a failure (see the report).
-    graph.start("gait_planner", params={**params, "gait.closed_loop": False})
+    # Closed loop (gait_planner's default): each phase starts when joint_states show
+    # the previous one done, so the sim's measured joints pace the gait.
+    graph.start("gait_planner", params=params)
     wait_until(lambda: len(clock) > 20, 30, "the sim clock to run")
     client = ActionClient(graph.node, Locomote, f"{NS}/locomote")
     assert client.wait_for_server(timeout_sec=20)
