@@ -1,0 +1,22 @@
+# kinematic_sim's own parameters (sim.*), defaults; snake_sim/snake_sim/settings.py is the source
+# (tests/test_sim_models.py checks they agree). Use with the shared robot.yaml:
+#   kinematic_sim --ros-args --params-file snake_common/config/robot.yaml --params-file <this>
+/**:
+  ros__parameters:
+    sim:
+      mode: "auto"  # realtime: wall-clock timer; fast: owns /clock, steps as fast as the graph keeps up; auto: fast when use_sim_time is true
+      rate_hz: 100.0  # model steps per second of (sim) time [Hz]
+      real_time_factor: 0.0  # fast mode: maximum sim time per wall time, 0 = as fast as the graph keeps up
+      lock_timeout: 0.2  # fast mode: wall time to wait for joint_commands of the current sim time before stepping anyway [s]
+      wait_for_commands: true  # fast mode: sim time starts only once a joint_commands publisher exists
+      start_x: 0.0  # x of the head's front at reset [m]
+      obstacle_x: 2.0  # x of the pipe end or obstacle the head sensor sees [m]
+      range_min: 0.1  # head sensor minimum range [m]
+      range_max: 0.8  # head sensor maximum range [m]
+      range_noise: 0.002  # head sensor noise (standard deviation) [m]
+      seed: 0  # seed of the sensor noise
+      module_height: 0.047  # module height (circular pipe contact) [m]
+      servo_band: 0.05  # servo position error at which it reaches its stall torque (proportional band) [rad]
+      linear_rated_voltage: 6.0  # voltage the linear actuator's force/speed are rated at; 0 = not scaled with supply_voltage [V]
+      friction_backward_scale: 1.0  # friction for motion towards -x relative to +x (1 = symmetric)
+      command_timeout: 0.0  # hold (log) when joint_commands are older than this; 0 = never stale [s]
