@@ -167,3 +167,17 @@ def test_a_condition_without_a_holding_interval_is_reported_not_fatal(tmp_path):
     _figures_ok(tmp_path, s)
     with pytest.raises(RecordingError, match="no condition could be analysed"):
         analyses.analyse("stability", [bad], tmp_path / "only_bad")
+
+
+def test_failed_runs_appear_as_conditions_with_their_error(tmp_path):
+    rec = stability_run(0.0)
+    rec.name = "ok"
+    rec.parameters = {"pipe.shape": "rectangular", "pipe.slope_deg": 0.0,
+                      "supply_voltage": 8.0, "gait.anchor_curve": "cycloid"}  # fmt: skip
+    failed = [{"pipe": "circular", "slope_deg": 40.0, "voltage": 4.0, "curve": "gaussian",
+               "bag": "circular_40deg_4V_gaussian", "error": "kinematic_sim exited"}]  # fmt: skip
+    s = analyses.analyse("stability", [rec], tmp_path, failed=failed)
+    assert len(s["conditions"]) == 2
+    bad = next(c for c in s["conditions"] if c["bag"] == "circular_40deg_4V_gaussian")
+    assert bad["stable"] is None and bad["error"] == "kinematic_sim exited"
+    _figures_ok(tmp_path, s)

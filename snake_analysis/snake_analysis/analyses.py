@@ -227,10 +227,16 @@ def condition_of(rec: Recording) -> dict:
 
 
 def analyse_stability(
-    recordings: Sequence[Recording], out: Path, threshold_m: float | None = None
+    recordings: Sequence[Recording],
+    out: Path,
+    threshold_m: float | None = None,
+    failed: Sequence[dict] = (),
 ) -> dict:
+    """failed: conditions whose run broke off ({pipe, slope_deg, voltage, curve, error})."""
     summary = _base("stability", recordings)
     conditions, traces = [], {}
+    for cond in failed:
+        conditions.append({**cond, "stable": None, "max_anchor_displacement_m": None})
     for rec in recordings:
         cond = condition_of(rec)
         limit = threshold_m or stability.default_threshold(
@@ -260,11 +266,10 @@ def analyse_stability(
         f"stable when every anchored module moves less than {stability.THRESHOLD_FRACTION:.0%}"
         " of gait.linear_protrusion along the pipe axis while anchored"
     )
-    figures = [plots.stability_matrix(conditions, out / "stability_matrix.png")]
     if all(c["stable"] is None for c in conditions):
         raise RecordingError("no condition could be analysed: " + conditions[0]["error"])
-    thresholds = {c["threshold_m"] for c in conditions}
-    limit = min(thresholds)
+    figures = [plots.stability_matrix(conditions, out / "stability_matrix.png")]
+    limit = min(c["threshold_m"] for c in conditions if c.get("threshold_m") is not None)
     for (pipe, slope), group in sorted(
         traces.items(), key=lambda kv: (str(kv[0][0]), kv[0][1] or 0)
     ):

@@ -218,8 +218,18 @@ def build_runs(args, params: dict, progress: Progress) -> list[RunSpec]:
     raise UsageError(f"unknown experiment {kind}")
 
 
-def run_all(runs: list[RunSpec], out: Path, jobs: int, progress: Progress) -> list[Path]:
-    """Run every spec; up to `jobs` at once, each on its own ROS domain."""
+def run_all(
+    runs: list[RunSpec],
+    out: Path,
+    jobs: int,
+    progress: Progress,
+    failures: dict[int, str] | None = None,
+) -> list[Path]:
+    """Run every spec; up to `jobs` at once, each on its own ROS domain.
+
+    With a `failures` dict, a run that fails (not an interrupt) is noted there by
+    index and the others go on (a sweep); otherwise the first failure stops all.
+    """
     from snake_analysis.experiment_node import ExperimentClient
 
     jobs = max(1, min(jobs, len(runs)))
@@ -241,6 +251,13 @@ def run_all(runs: list[RunSpec], out: Path, jobs: int, progress: Progress) -> li
         domain = domains.get()
         try:
             bag = run_graph(spec, out, domain, abort, progress, ExperimentClient)
+        except ProcessError as exc:
+            if failures is None or abort.is_set():
+                raise
+            with lock:
+                failures[i] = str(exc)
+            progress.done(spec.name, f"failed: {exc}")
+            return None
         finally:
             domains.put(domain)
         with lock:
@@ -263,7 +280,7 @@ def run_all(runs: list[RunSpec], out: Path, jobs: int, progress: Progress) -> li
         for f in futures:
             f.cancel()
         pool.shutdown(wait=True)
-    return [bags[i] for i in range(len(runs))]
+    return [bags[i] for i in range(len(runs)) if i in bags]
 
 
 def _load(kind: str, bags: Sequence[Path]):
@@ -272,8 +289,8 @@ def _load(kind: str, bags: Sequence[Path]):
     return [read_recording(b, analyses.NEEDS[kind]) for b in bags]
 
 
-def _analyse(kind: str, bags, out: Path, args) -> dict:
-    kw = {}
+def _analyse(kind: str, bags, out: Path, args, failed=()) -> dict:
+    kw = {"failed": list(failed)} if failed else {}
     if kind == "stability":
         kw["threshold_m"] = args.threshold
     if kind == "friction":
@@ -317,9 +334,16 @@ def experiment_main(argv: Sequence[str] | None = None) -> int:
     out = args.out
     try:
         out.mkdir(parents=True, exist_ok=True)
-        bags = run_all(runs, out, args.jobs, progress)
+        failures: dict[int, str] | None = {} if args.kind == "stability" else None
+        bags = run_all(runs, out, args.jobs, progress, failures)
+        failed = [
+            {**runs[i].condition, "bag": runs[i].name, "error": msg}
+            for i, msg in sorted((failures or {}).items())
+        ]
+        if not bags:
+            raise ProcessError(f"every condition failed, first: {failed[0]['error']}")
         progress.done(args.kind, f"recorded {len(bags)} bag(s); analysing")
-        summary = _analyse(args.kind, bags, out, args)
+        summary = _analyse(args.kind, bags, out, args, failed)
     except KeyboardInterrupt as exc:
         how = "terminated" if isinstance(exc, Terminated) else "interrupted"
         return _fail(prog, f"{how}; nodes stopped, bags so far kept in {out}",
@@ -329,6 +353,10 @@ def experiment_main(argv: Sequence[str] | None = None) -> int:
     print(f"{prog}: {args.kind}: summary {out / 'summary.json'}", file=sys.stderr)
     for name in summary.get("figures", []):
         print(f"{prog}: figure {out / name}", file=sys.stderr)
+    if failed:
+        first = failed[0]
+        return _fail(prog, f"{len(failed)} of {len(runs)} conditions failed (errors in "
+                     f"summary.json), first {first['bag']}: {first['error']}")  # fmt: skip
     return EXIT_OK
 
 

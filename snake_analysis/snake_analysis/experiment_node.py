@@ -56,8 +56,7 @@ class ExperimentClient:
         self._gait_lock = threading.Lock()
         self.node.create_subscription(GaitState, "gait_state", self._on_gait, 10)
         self.action = ActionClient(self.node, Locomote, "locomote")
-        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self.commands = self.node.create_publisher(JointState, "joint_commands", qos)
+        self.commands = None  # created by run_profile only: the sim locks to commanders
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, daemon=True)
@@ -168,6 +167,9 @@ class ExperimentClient:
         before it steps (lockstep).
         """
         index = joint_names.index(joint)
+        if self.commands is None:
+            qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+            self.commands = self.node.create_publisher(JointState, "joint_commands", qos)
         state = {"t0": None}
         done = threading.Event()
 

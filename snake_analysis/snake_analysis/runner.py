@@ -166,11 +166,15 @@ def run_graph(
                 p.interrupt()
             for p in running:
                 codes[p.name] = p.stop()
-        # Without the recorder's own success there is no bag worth analysing.
     bad = {n: c for n, c in codes.items() if c not in (0, None)}
+    detail = "; ".join(f"{n} exit {c}: {procs[n].tail(3)}" for n, c in bad.items())
+    if "recorder" in bad:
+        # Without the recorder's own success there is no bag worth analysing.
+        raise ProcessError(f"{spec.name}: the recorder did not stop cleanly ({detail})")
     if bad:
-        detail = "; ".join(f"{n} exit {c}: {procs[n].tail(3)}" for n, c in bad.items())
-        raise ProcessError(f"{spec.name}: nodes did not stop cleanly ({detail})")
+        # The drive had finished and the recorder closed the bag: the data is whole.
+        # Say so loudly, but analyse it.
+        progress.done(label, f"warning: nodes did not stop cleanly ({detail})")
     if not (bag / "metadata.yaml").exists():
         raise ProcessError(f"{spec.name}: the recorder left no bag at {bag}")
     # The full parameter set of the run (defaults included), not only what was set.
