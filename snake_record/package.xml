@@ -11,7 +11,9 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>snake_common</exec_depend>
-  <!-- The mcap Python library (PyPI "mcap") has no rosdep key: pip install mcap on the robot PC. -->
+  <!-- rosdistro has no key for the mcap Python library; docker/rosdep.yaml
+       defines python3-mcap (pip) and the README says how to add it as a source. -->
+  <exec_depend>python3-mcap</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
