@@ -209,3 +209,39 @@ def test_config_yaml_lists_every_sim_parameter_with_its_default(repo):
     assert set(values) == {s.name.split(".", 1)[1] for s in SIM}
     for spec in SIM:
         assert values[spec.name.split(".", 1)[1]] == spec.default, spec.name
+
+
+# walls ----------------------------------------------------------------------------------
+@settings(max_examples=60, deadline=None)
+@given(
+    n=st.integers(3, 10),
+    seed=st.integers(0, 2**16),
+    band=st.sampled_from([0.02, 0.05, 0.2]),
+)
+def test_lateral_solution_is_feasible_complementary_and_torque_bounded(n, seed, band):
+    """Random commanded shapes: the bodies' ends end inside the pipe, wall forces push
+    only where an end touches, no servo exceeds its stall torque, tau = J^T lambda."""
+    from snake_sim.contact import solve_lateral
+
+    from snake_sim import chain
+
+    rng = np.random.default_rng(seed)
+    half, length, tau_max = 0.02, 0.13, 1.25
+    q = np.zeros(n - 1)
+    s = rng.uniform(0.0, 0.05, n - 1)
+    ref = rng.uniform(-0.9, 0.9, n - 1)
+    y0, th0, active = 0.0, 0.0, None
+    for _ in range(60):  # the servos move towards ref; walls stop them
+        q_ref = q + np.clip(ref - q, -0.05, 0.05)
+        lat = solve_lateral(y0, th0, q, s, q_ref, length, half, tau_max / band, tau_max, active)
+        y0, th0, q, active = lat.y0, lat.theta0, lat.q, lat.active
+    _, y = chain.contact_points((0.0, y0), th0, q, s, length)
+    assert np.all(np.abs(y) <= half + 1e-5)
+    assert np.all(lat.lam >= 0)
+    touching = np.abs(y) >= half - 1e-5
+    assert np.all(lat.lam[~touching] < 1e-6 + 1e-6 * lat.lam.max())
+    assert np.all(np.abs(lat.torque) <= tau_max + 1e-12)
+    # Generalised forces of the walls on the joints equal the servo torques.
+    jac = chain.contact_jacobian(chain.headings(th0, q), chain.segment_lengths(length, s), length)
+    generalised = jac.T @ (lat.side * lat.lam)
+    assert generalised[2:] == pytest.approx(lat.torque, abs=1e-6)
