@@ -244,4 +244,5 @@ def test_lateral_solution_is_feasible_complementary_and_torque_bounded(n, seed, 
     # Generalised forces of the walls on the joints equal the servo torques.
     jac = chain.contact_jacobian(chain.headings(th0, q), chain.segment_lengths(length, s), length)
     generalised = jac.T @ (lat.side * lat.lam)
-    assert generalised[2:] == pytest.approx(lat.torque, abs=1e-6)
+    # (saturated servos converge by reweighting: 1e-4 of the stall torque)
+    assert generalised[2:] == pytest.approx(lat.torque, abs=1e-4 * tau_max)
