@@ -322,8 +322,10 @@ def displacement_traces(
 ) -> Path:
     fig, axes = _figure(6.0, 3.4)
     ax = axes[0, 0]
-    for label, (t, d) in traces.items():
-        ax.plot(t, 1e3 * d, lw=1.0, label=label)
+    styles = ("-", "--", ":", "-.")
+    for k, (label, (t, d)) in enumerate(traces.items()):
+        # line styles too: conditions that behave alike draw the same line
+        ax.plot(t, 1e3 * d, lw=1.2, ls=styles[k % len(styles)], label=label)
     for sign in (-1, 1):
         ax.axhline(sign * 1e3 * threshold_m, color="0.3", ls="--", lw=0.8)
     ax.plot([], [], "k--", lw=0.8, label=f"threshold ±{1e3 * threshold_m:.1f} mm")
