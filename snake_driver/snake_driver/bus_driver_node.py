@@ -11,17 +11,14 @@ runs the cycles (driver.BusDriver) and publishes what they read.
 
 from __future__ import annotations
 
-import signal
 import threading
 import time
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.lifecycle import Node as LifecycleNode
 from rclpy.lifecycle import State, TransitionCallbackReturn
-from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState, Range
+from snake_common.node_main import run_node
 from snake_common.params import ROBOT, ParameterError
 from snake_common.ros_params import current, declare
 from std_srvs.srv import Trigger
@@ -330,29 +327,12 @@ class BusDriverNode(LifecycleNode):
         self._diag_pub.publish(conv.diagnostics(self.get_clock().now().to_msg(), statuses))
 
 
-def _interrupt(signum, frame):
-    raise KeyboardInterrupt
-
-
-def main(args=None) -> int:
-    # rclpy's own handler would invalidate the context while the bus thread still
-    # publishes; Ctrl-C (and docker's SIGTERM) instead unwind through the finally.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, _interrupt)
-    signal.signal(signal.SIGTERM, _interrupt)
-    node = None
-    try:
-        node = BusDriverNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while True:
-            # A bounded wait: Python only sees the SIGINT flag between waits.
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass  # Ctrl-C: the finally below stops the bus and releases the port
-    finally:
-        if node is not None:
-            node.shutdown_driver()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+def main(args=None) -> None:
+    # The bus thread publishes until close() has stopped it and released the port.
+    run_node(
+        "bus_driver",
+        BusDriverNode,
+        args,
+        startup_errors=(ProtocolError, CommandError),
+        close=lambda node: node.shutdown_driver(),
+    )

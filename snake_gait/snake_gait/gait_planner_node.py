@@ -13,21 +13,18 @@ use_sim_time works.
 from __future__ import annotations
 
 import math
-import signal
-import sys
 import threading
 
 import numpy as np
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
-from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
+from snake_common.node_main import run_node
 from snake_common.ros_params import current, declare
 from std_srvs.srv import Trigger
 
@@ -361,39 +358,16 @@ class GaitPlannerNode(Node):
         super().destroy_node()
 
 
-def _interrupt(_signum, _frame) -> None:
-    raise KeyboardInterrupt
-
-
 def main(args=None) -> None:
-    # Ctrl-C is handled here rather than by rclpy, so that a running goal can still be
-    # reported as aborted before the context goes away.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGTERM, _interrupt)
-    node = None
-    executor = None
-    code = 0
-    try:
-        node = GaitPlannerNode()
-        executor = MultiThreadedExecutor()
-        executor.add_node(node)
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (shared.ParameterError, GaitError) as exc:
-        text = str(exc)
-        print(text if text.startswith(NODE_NAME) else f"{NODE_NAME}: {text}", file=sys.stderr)
-        code = 1
-    finally:
-        if node is not None:
-            node.end_goals()
-        if executor is not None:
-            executor.shutdown(timeout_sec=2.0)
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    sys.exit(code)
+    # The goal still running at Ctrl-C is reported as aborted before the context goes.
+    run_node(
+        NODE_NAME,
+        GaitPlannerNode,
+        args,
+        startup_errors=(GaitError,),
+        executor_factory=MultiThreadedExecutor,
+        close=lambda node: node.end_goals(),
+    )
 
 
 if __name__ == "__main__":

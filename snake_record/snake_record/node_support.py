@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Callable
 
 import rclpy
 from rclpy.exceptions import NameValidationException, ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from snake_common.node_main import run_node as common_run_node
 from snake_common.params import ParameterError
 
 from snake_record.errors import BagError
@@ -24,21 +23,7 @@ def logger(node: Node):
 
 
 def run_node(name: str, factory: Callable[[], Node], args=None) -> None:
-    """init, build the node, node.spin_until_done(), node.finish() -> exit code, shutdown."""
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = factory()
-        node.spin_until_done()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except STARTUP_ERRORS as exc:
-        print(f"{name}: error: {exc}", file=sys.stderr, flush=True)
-        code = 1
-    finally:
-        if node is not None:
-            code = node.finish() or code
-            node.destroy_node()
-        rclpy.try_shutdown()
-    sys.exit(code)
+    """snake_common's run_node with the bag errors as start-up errors and finish() on exit."""
+    common_run_node(
+        name, factory, args, startup_errors=STARTUP_ERRORS, close=lambda node: node.finish()
+    )

@@ -13,7 +13,6 @@ import threading
 import time
 from dataclasses import replace
 
-import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
@@ -153,13 +152,6 @@ class PlayerNode(Node):
 
     def log(self):
         return logger(self)
-
-    def spin_until_done(self) -> None:
-        """Serve services and /clock until the playback thread is done (or Ctrl-C)."""
-        while rclpy.ok(context=self.context) and not self.done:
-            rclpy.spin_once(self, timeout_sec=0.05)
-        if self.error is not None:
-            raise self.error
 
     # -- playback thread ---------------------------------------------------------------------
     def _run(self) -> None:

@@ -13,7 +13,6 @@ import time
 from datetime import datetime
 from pathlib import Path
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
@@ -185,9 +184,6 @@ class RecorderNode(Node):
 
     def log(self):
         return logger(self)
-
-    def spin_until_done(self) -> None:
-        rclpy.spin(self)
 
     # -- bag lifecycle -----------------------------------------------------------------------
     def _next_bag_dir(self) -> Path:

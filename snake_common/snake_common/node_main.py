@@ -1,0 +1,86 @@
+"""The main() of every snake node process: start, spin, and stop cleanly.
+
+rclpy's own signal handler tears the context down the moment Ctrl-C arrives,
+while timers, bus threads or running goals may still publish; here SIGINT and
+SIGTERM (docker stop) instead raise KeyboardInterrupt in the main thread, so
+the node's close() runs first and the process exits 0 without a traceback.
+A configuration that cannot run (a bad parameter, a missing file) is one line
+on stderr and exit code 1.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+from collections.abc import Callable
+from typing import NoReturn
+
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+from snake_common.params import ParameterError
+
+try:  # where rclpy keeps it in Jazzy; raised when Ctrl-C lands inside node construction
+    from rclpy._rclpy_pybind11 import RCLError
+except ImportError:  # pragma: no cover - other rclpy builds
+    RCLError = RuntimeError
+
+STARTUP_ERRORS: tuple[type[BaseException], ...] = (ParameterError, ParameterException)
+
+
+def _interrupt(_signum, _frame) -> None:
+    raise KeyboardInterrupt
+
+
+def run_node(
+    name: str,
+    factory: Callable[[], Node],
+    args: list[str] | None = None,
+    *,
+    startup_errors: tuple[type[BaseException], ...] = (),
+    executor_factory: Callable[[], Executor] = SingleThreadedExecutor,
+    close: Callable[[Node], int | None] | None = None,
+) -> NoReturn:
+    """Run factory()'s node until Ctrl-C/SIGTERM, rclpy shutdown, or node.done.
+
+    close(node) runs before the executor and the node go (end goals, stop a
+    bus, finish a bag); a non-zero return becomes the exit code. A node may set
+    `done` to end the process by itself, and `error` to an exception that then
+    decides the exit.
+    """
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
+    node = None
+    executor = None
+    code = 0
+    try:
+        node = factory()
+        executor = executor_factory()
+        executor.add_node(node)
+        # Bounded waits: Python handles the signal only between them.
+        while rclpy.ok() and not getattr(node, "done", False):
+            executor.spin_once(timeout_sec=0.1)
+        if getattr(node, "error", None) is not None:
+            raise node.error
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except STARTUP_ERRORS + tuple(startup_errors) as exc:
+        text = str(exc)
+        print(text if text.startswith(f"{name}:") else f"{name}: error: {text}", file=sys.stderr)
+        code = 1
+    except RCLError:
+        if rclpy.ok():
+            raise
+    finally:
+        if node is not None and close is not None:
+            code = close(node) or code
+        if executor is not None:
+            executor.shutdown(timeout_sec=2.0)
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    sys.exit(code)
