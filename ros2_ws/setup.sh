@@ -55,4 +55,9 @@ export PATH
 : "${ROS_AUTOMATIC_DISCOVERY_RANGE:=LOCALHOST}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE
 
+# The cores solve many small dense systems; a multi-threaded OpenBLAS spends
+# far longer synchronising than computing on them (snake_sim/blas.py).
+: "${OPENBLAS_NUM_THREADS:=1}"
+export OPENBLAS_NUM_THREADS
+
 unset _snake_ws _snake_root _snake_venv _snake_bin
