@@ -150,6 +150,13 @@ class ExperimentClient:
             time.sleep(0.02)
         return future.result()
 
+    def command_publisher(self):
+        """The runner's own joint_commands publisher (only when it is the commander)."""
+        if self.commands is None:
+            qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+            self.commands = self.node.create_publisher(JointState, "joint_commands", qos)
+        return self.commands
+
     def run_profile(
         self,
         position: Callable[[float], float],
@@ -167,9 +174,7 @@ class ExperimentClient:
         before it steps (lockstep).
         """
         index = joint_names.index(joint)
-        if self.commands is None:
-            qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-            self.commands = self.node.create_publisher(JointState, "joint_commands", qos)
+        self.command_publisher()
         state = {"t0": None}
         done = threading.Event()
 

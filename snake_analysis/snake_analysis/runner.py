@@ -137,6 +137,8 @@ def run_graph(
             logs / "gait_planner.log",
         )
         client = client_factory(domain_id)
+        if spec.gait_remaps:
+            client.command_publisher()  # the runner commands: its topic must be recorded
         alive = list(procs.values())
 
         def check():
@@ -202,10 +204,10 @@ def _settle(client, procs, sim_seconds: float = 0.3, timeout: float = 10.0) -> N
 
 
 # Settings every experiment starts the graph with (the user's --param overrides).
-# gait.closed_loop: the paper's MATLAB runs timed the phases; gait_planner's closed
-# loop waits for every joint to reach its phase end, which a pressed anchor never
-# does in kinematic_sim (the walls stop the servos short of the preload by
-# design), so with it the first approach times out.
+# gait.closed_loop off: timed phases, as the paper's MATLAB runs. With the closed
+# loop, a phase starts only when every joint reached the previous one's end; an
+# anchor that slips (the stability experiment's very subject) then stalls the gait
+# until gait.phase_timeout_s instead of being observed slipping.
 GRAPH_DEFAULTS: dict[str, Any] = {"gait.closed_loop": False}
 
 
