@@ -15,21 +15,17 @@ fast mode (sim.mode fast, or auto with use_sim_time): the node owns /clock.
 from __future__ import annotations
 
 import math
-import sys
 import time
 from collections import Counter
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState, Range
-from snake_common.params import SHARED, ParameterError
+from snake_common.node_main import run_node
+from snake_common.params import SHARED
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
@@ -254,26 +250,7 @@ class KinematicSim(Node):
 
 def main(args=None) -> None:
     limit_threads(1)
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = KinematicSim()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ConfigError, ParameterError, ParameterException) as exc:
-        print(f"{NAME}: error: {exc}", file=sys.stderr, flush=True)
-        code = 1
-    except RCLError:
-        # Ctrl-C while the node was being built invalidates the context under it.
-        if rclpy.ok():
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    sys.exit(code)
+    run_node(NAME, KinematicSim, args, startup_errors=(ConfigError,))
 
 
 if __name__ == "__main__":
