@@ -20,6 +20,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from benchlib import cpu_seconds as _cpu_seconds
+
 N = 8
 RUN_S = 3.0
 
@@ -111,11 +113,6 @@ def bus_throughput(baud: int) -> list[dict]:
             "ratio": stats.rtt_sum / max(stats.rtt_count, 1) / timing.cycle_time(N),
         },
     ]
-
-
-def _cpu_seconds(pid: int) -> float:
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def node_cpu() -> list[dict]:

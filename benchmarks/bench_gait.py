@@ -9,29 +9,14 @@ from __future__ import annotations
 
 import os
 import time
-from pathlib import Path
 
 import numpy as np
+from benchlib import cpu_seconds as _cpu_seconds
+from benchlib import row as _row
 
 WINDOW_S = 5.0
 # A fast robot (a cycle takes about a second) so a goal of several cycles fits the budget.
 FAST = {"robot.revolute_speed": 20.0, "robot.linear_speed": 0.5, "gait.min_phase_s": 0.1}
-
-
-def _cpu_seconds(pid: int) -> float:
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-
-
-def _row(benchmark, metric, value, unit, reference, ratio) -> dict:
-    return {
-        "benchmark": benchmark,
-        "metric": metric,
-        "value": float(value),
-        "unit": unit,
-        "reference": reference,
-        "ratio": None if ratio is None else float(ratio),
-    }
 
 
 def _graph():

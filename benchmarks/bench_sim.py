@@ -14,6 +14,7 @@ import math
 import time
 
 import numpy as np
+from benchlib import row as _row
 from snake_sim.blas import limit_threads
 from snake_sim.keyposes import KeyposeDrive, concertina_keyposes
 from snake_sim.model import SimConfig, SnakeSim
@@ -22,17 +23,6 @@ SIZES = (8, 16, 32, 64)
 DT = 0.01
 CORE_SIM_S = 6.0
 WINDOW_S = 6.0
-
-
-def _row(benchmark, metric, value, unit, reference, ratio) -> dict:
-    return {
-        "benchmark": benchmark,
-        "metric": metric,
-        "value": float(value),
-        "unit": unit,
-        "reference": reference,
-        "ratio": None if ratio is None else float(ratio),
-    }
 
 
 def core_rtf(n: int) -> float:
