@@ -288,21 +288,18 @@ def test_runs_on_sim_time_faster_than_real_time(graph):
         msg = graph.wait_for_message("/snake/joint_commands", JointState, timeout=10.0)
         assert msg.header.stamp.sec >= 1000  # stamped with the sim clock
         plan = build_plan(resolve_gait({}))
-        states = graph.subscribe("/snake/gait_state", GaitState, QoSProfile(depth=1000))
         wall = time.monotonic()
+        sim_start = sim["t"]  # the goal began at or after this sim time
         goal = Goal(graph, cycles=1)
         result = goal.result(timeout=60.0).result
+        sim_span = sim["t"] - sim_start  # and ended at or before this one
         wall = time.monotonic() - wall
         assert result.success, result.message
-        running = [s for s in states if s.phase > 0]
-        sim_span = (
-            running[-1].header.stamp.sec
-            + 1e-9 * running[-1].header.stamp.nanosec
-            - running[0].header.stamp.sec
-            - 1e-9 * running[0].header.stamp.nanosec
-        )
-        # the cycle took its planned duration on the sim clock, far less on the wall clock
-        assert sim_span == pytest.approx(plan.cycle_duration, rel=0.05)
+        # The cycle followed the sim clock: it cannot have taken less than its planned
+        # sim duration (a wall-clock planner would need 20x more /clock), and it took
+        # far less wall time than that. (How much more sim time it took depends on
+        # how fast the node keeps up with a 20x clock, so no upper bound is claimed.)
+        assert sim_span >= plan.cycle_duration
         assert wall < plan.cycle_duration / 2
         goal.destroy()
     finally:

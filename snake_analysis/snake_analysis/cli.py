@@ -270,9 +270,13 @@ def run_all(
     pool = ThreadPoolExecutor(max_workers=jobs, thread_name_prefix="run")
     futures = [pool.submit(one, i, spec) for i, spec in enumerate(runs)]
     try:
-        done, _ = wait(futures, return_when=FIRST_EXCEPTION)
-        for f in done:
-            f.result()  # re-raise the first failure
+        # Short waits: a SIGINT that the OS hands to a worker thread only becomes
+        # the main thread's KeyboardInterrupt once the main thread runs again.
+        pending = set(futures)
+        while pending:
+            done, pending = wait(pending, timeout=0.2, return_when=FIRST_EXCEPTION)
+            for f in done:
+                f.result()  # re-raise the first failure
     except BaseException:
         abort.set()  # the other workers stop their graphs in their finally blocks
         raise
