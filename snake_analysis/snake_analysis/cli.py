@@ -322,6 +322,10 @@ def experiment_main(argv: Sequence[str] | None = None) -> int:
     args = experiment_parser().parse_args(argv)
     prog = "snake-experiment"
     if threading.current_thread() is threading.main_thread():
+        # Explicitly, as rclpy nodes do: a process started from a non-interactive
+        # shell's background job inherits SIGINT ignored, and Python then leaves
+        # it ignored, so Ctrl-C/SIGINT from a supervisor would never stop the run.
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         params = user_params(args.param)
