@@ -7,8 +7,8 @@ import sys
 from pathlib import Path
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from snake_common.node_main import run_node
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from samples import sample_messages
@@ -18,19 +18,18 @@ LATCHED = QoSProfile(
 )
 
 
-def main() -> None:
-    rclpy.init()
+def publisher():
     node = rclpy.create_node("sample_publisher")
-    try:
-        for topic, msg in sample_messages().items():
-            node.create_publisher(type(msg), topic, LATCHED).publish(msg)
-        node.get_logger().info("published all samples")
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    for topic, msg in sample_messages().items():
+        node.create_publisher(type(msg), topic, LATCHED).publish(msg)
+    node.get_logger().info("published all samples")
+    return node
+
+
+def main() -> None:
+    # run_node installs the SIGINT handler explicitly: started from a background
+    # job, the process would otherwise inherit SIGINT ignored.
+    run_node("sample_publisher", publisher)
 
 
 if __name__ == "__main__":
