@@ -190,16 +190,55 @@ def test_fast_mode_owns_clock_and_repeats_runs_within_one_percent(graph):
     second = lockstep_run(graph, label="sim_b")
     common = sorted(set(first) & set(second))
     assert len(common) >= 200  # of 250 steps in 2.5 s at 100 Hz, seen in both runs
-    # Until our /clock subscription is matched, the first tick or two can pass
-    # without our command (seen once: head 0.15 mm apart at 20 ms). The actuator
-    # runs 2 mm/s faster than the ramp and makes such a step up within 0.1 s, so
-    # from 0.5 s on the two runs must agree to 1 % at every step.
-    settled = [stamp for stamp in common if stamp >= 0.5e9]
-    assert len(settled) >= 150
-    for stamp in settled:
+    # From the very first step: time waits for our first command, so no tick passes
+    # before we command (a missed first tick once put the head 0.15 mm apart at 20 ms).
+    assert common[0] <= 0.05e9
+    for stamp in common:
         a, b = first[stamp], second[stamp]
         assert abs(a - b) <= 0.01 * max(abs(a), 1e-3), stamp
     # The step lock applied each command at its own step: the head followed the ramp
     # (15 mm/s, below the actuator's 17 mm/s at 8 V) to its end, in both runs.
     for run in (first, second):
         assert run[common[-1]] == pytest.approx(0.03, abs=1e-6)
+
+
+def seconds(stamp):
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def test_fast_mode_time_waits_for_the_commanders_first_command(graph):
+    """A commander that exists but has not commanded holds sim time at one command
+    period (where a commander on a sim-time timer first fires), however long it takes;
+    its first command then applies from the step it is stamped for."""
+    pub = graph.node.create_publisher(JointState, f"{NS}/joint_commands", 10)
+    clocks = graph.subscribe("/clock", Clock, qos=100)
+    heads = graph.subscribe(f"{NS}/body_state", BodyState, qos=100)
+    commanding = threading.Event()
+
+    def on_clock(msg):
+        if commanding.is_set():
+            pub.publish(command(pose(0.01), stamp=msg.clock))
+
+    graph.node.create_subscription(Clock, "/clock", on_clock, 10)
+    graph.start("kinematic_sim", params={"use_sim_time": True})
+    wait_until(lambda: any(seconds(c.clock) > 0 for c in list(clocks)), 30, "a first step")
+    held = len(clocks)
+    # The sim repeats the /clock it waits at every 50 ms: 20 repeats are 1 s of wall
+    # time, five times sim.lock_timeout, after which it used to step without us.
+    wait_until(lambda: len(clocks) >= held + 20, 30, "20 repeated /clock messages")
+    assert max(seconds(c.clock) for c in list(clocks)) == pytest.approx(0.01, abs=1e-9)
+    commanding.set()
+    wait_until(lambda: any(seconds(c.clock) >= 0.5 for c in list(clocks)), 30, "sim time to run")
+    by_stamp = {round(seconds(b.header.stamp), 6): b.head_x for b in list(heads)}
+    assert by_stamp[0.01] == 0.0  # nothing moved before our first command
+    assert by_stamp[0.02] > 0.0  # which the step from 0.01 s applied
+
+
+def test_fast_mode_runs_on_when_a_commander_never_commands(graph):
+    graph.node.create_publisher(JointState, f"{NS}/joint_commands", 10)
+    clocks = graph.subscribe("/clock", Clock, qos=100)
+    proc = graph.start("kinematic_sim", params={"use_sim_time": True})
+    # The wait for the first command is bounded (10 s of wall time), then time runs
+    # free: the commander sends nothing, so there is nothing to wait for at each step.
+    proc.wait_for_output(r"no joint_commands within 10 s of a publisher appearing", 40)
+    wait_until(lambda: any(seconds(c.clock) >= 2.0 for c in list(clocks)), 20, "2 s of sim time")

@@ -5,11 +5,20 @@ with a fixed time step and publishes everything of that step.
 
 realtime mode: a timer on the node's clock at sim.rate_hz, one step per tick.
 fast mode (sim.mode fast, or auto with use_sim_time): the node owns /clock.
-  A steady-clock timer steps as soon as the graph has caught up: after
-  publishing /clock = t it waits until a joint_commands stamped >= t has
+  A steady-clock timer steps as soon as the graph has caught up (the step lock):
+  after publishing /clock = t it waits until a joint_commands stamped >= t has
   arrived when one is due (the commander's period is gait.rate_hz), at most
-  sim.lock_timeout of wall time, never when nobody publishes joint_commands;
-  sim.real_time_factor > 0 caps the pace. Identical inputs give identical runs.
+  sim.lock_timeout of wall time; while it waits it repeats /clock = t every
+  CLOCK_REPEAT, so a tick lost on the way (best-effort /clock subscriptions,
+  a subscriber matched late) costs a repeat, not the command.
+  Start (sim.wait_for_commands): time stands still until a joint_commands
+  publisher exists, and then until its first command has arrived. A commander
+  on sim time (gait_planner's timer) cannot send before time moves, so time may
+  run one command period past the moment the commander appeared; there it waits
+  for the first command, at most FIRST_COMMAND_TIMEOUT of wall time (then it
+  warns and runs on without waiting until a command comes). Never when nobody
+  publishes joint_commands once time has started. sim.real_time_factor > 0
+  caps the pace. Identical inputs give identical runs, from the first step.
 """
 
 from __future__ import annotations
@@ -43,6 +52,10 @@ SPECS = SHARED + SIM
 MARKER_PERIOD = 0.1  # s of sim time
 DIAGNOSTIC_PERIOD = 1.0  # s of sim time
 FAST_TICK = 0.0005  # s of wall time between checks of the step lock
+CLOCK_REPEAT = 0.05  # s of wall time between repeats of the /clock the lock waits at
+# s of wall time a new commander has to send its first command: generous, as a
+# runner may create its publisher well before it commands (the recorder check).
+FIRST_COMMAND_TIMEOUT = 10.0
 
 
 def _config_reason(values: dict) -> str | None:
@@ -71,6 +84,11 @@ class KinematicSim(Node):
         self.command_stamp: float | None = None  # sim time of the latest valid command
         self.command_wall = time.monotonic()
         self.waiting_since: float | None = None
+        self.clock_sent = -math.inf  # wall time of the latest /clock
+        self.commander_since: float | None = None  # sim time the commander(s) appeared
+        self.first_pending = False  # the commander's first command has not come yet
+        self.silent = False  # a commander that sent nothing in FIRST_COMMAND_TIMEOUT
+        self.lock_timeouts = 0  # due commands the lock stopped waiting for
         self.wall_start = time.monotonic()
         self.sim_start = 0.0
         self.last_markers = -math.inf
@@ -112,6 +130,7 @@ class KinematicSim(Node):
             return response
         self.command_stamp = None
         self.holding = False
+        self.commander_since = None  # a new run: wait for the commander's first command again
         cfg = self.model.config
         response.success = True
         response.message = (
@@ -136,6 +155,7 @@ class KinematicSim(Node):
             )
             return
         self.holding = False
+        self.first_pending = self.silent = False
         self.command_stamp = conversions.seconds(msg.header.stamp)
         self.command_wall = time.monotonic()
 
@@ -162,27 +182,66 @@ class KinematicSim(Node):
     def _lock_released(self) -> bool:
         """True when the commands for the current sim time are in (or none will come)."""
         if self.count_publishers("joint_commands") == 0:
+            self.commander_since = None
             # Before any commander appears, time waits for the graph (sim.wait_for_commands).
-            return self.steps > 0 or not self._values["sim.wait_for_commands"]
+            if self.steps == 0 and self._values["sim.wait_for_commands"]:
+                return self._wait(math.inf)
+            self.waiting_since = None
+            return True
         period = 1.0 / self._values["gait.rate_hz"]
-        due = (
-            self.command_stamp is None
-            or self.clock_time >= self.command_stamp + period - 0.5 * self.dt
-        )
-        fresh = self.command_stamp is not None and self.command_stamp >= self.clock_time - 1e-9
+        if self.commander_since is None:
+            self.commander_since = self.clock_time
+            self.first_pending = self._values["sim.wait_for_commands"]
+            self.silent = False
+            self.waiting_since = None
+        if self.first_pending:
+            # A commander answering /clock sends at once; one on a sim-time timer first
+            # fires one period after it appeared. Past that, nothing but its command moves time.
+            if self.clock_time < self.commander_since + period - 1e-9:
+                return self._wait(self._values["sim.lock_timeout"])
+            if self._wait(FIRST_COMMAND_TIMEOUT):
+                self.first_pending, self.silent = False, True
+                self.get_logger().warning(
+                    f"no joint_commands within {FIRST_COMMAND_TIMEOUT:g} s of a publisher "
+                    f"appearing (sim time {self.clock_time:.3f} s): stepping without waiting "
+                    "until the first command arrives"
+                )
+                return True
+            return False
+        if self.command_stamp is None or self.silent:
+            self.waiting_since = None
+            return True  # a commander that does not command: nothing to wait for
+        due = self.clock_time >= self.command_stamp + period - 0.5 * self.dt
+        fresh = self.command_stamp >= self.clock_time - 1e-9
         if fresh or not due:
             self.waiting_since = None
             return True
+        if self._wait(self._values["sim.lock_timeout"]):
+            self.lock_timeouts += 1
+            self.get_logger().warning(
+                f"joint_commands for sim time {self.clock_time:.3f} s not in within "
+                f"sim.lock_timeout = {self._values['sim.lock_timeout']:g} s: stepping without "
+                "them (this run is not lockstep)",
+                throttle_duration_sec=5.0,
+            )
+            return True
+        return False
+
+    def _wait(self, bound: float) -> bool:
+        """Wait at this sim time for at most bound wall seconds; True once they are up."""
         now = time.monotonic()
         if self.waiting_since is None:
             self.waiting_since = now
-        if now - self.waiting_since >= self._values["sim.lock_timeout"]:
+        if now - self.waiting_since >= bound:
             self.waiting_since = None
             return True
+        if now - self.clock_sent >= CLOCK_REPEAT:
+            self._publish_clock()
         return False
 
     def _publish_clock(self) -> None:
         self.pub_clock.publish(conversions.clock_msg(self.clock_time))
+        self.clock_sent = time.monotonic()
 
     def _step(self) -> None:
         timeout = self._values["sim.command_timeout"]
@@ -237,6 +296,7 @@ class KinematicSim(Node):
             if wall > 0
             else "0",
             "rejected_commands": sum(self.rejected.values()),
+            "lock_timeouts": self.lock_timeouts,
             **{f"rejected_{kind}": count for kind, count in sorted(self.rejected.items())},
             "overloaded_actuators": int(snap.overload.sum()),
             "wall_contacts": int(snap.wall_contact.sum()),

@@ -34,7 +34,8 @@ SIM = (
     ParamSpec(
         "sim.wait_for_commands",
         True,
-        "fast mode: sim time starts only once a joint_commands publisher exists",
+        "fast mode: sim time starts only once a joint_commands publisher exists, and "
+        "goes no further than one command period until its first command arrives",
     ),
     ParamSpec("sim.start_x", 0.0, "x of the head's front at reset", "m", min=-100.0, max=100.0),
     ParamSpec(
