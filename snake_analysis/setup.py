@@ -21,8 +21,8 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "snake-experiment = snake_analysis.cli:experiment_entry",
-            "snake-analyze = snake_analysis.cli:analyze_entry",
+            "snake-experiment = snake_analysis.entry_points:snake_experiment",
+            "snake-analyze = snake_analysis.entry_points:snake_analyze",
         ]
     },
 )

@@ -21,8 +21,8 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "bus_driver = snake_driver.bus_driver_node:main",
-            "bus_emulator = snake_driver.emulator:main",
+            "bus_driver = snake_driver.entry_points:bus_driver",
+            "bus_emulator = snake_driver.entry_points:bus_emulator",
         ]
     },
 )

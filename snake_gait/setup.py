@@ -19,5 +19,5 @@ setup(
     maintainer_email="snake-stack@example.org",
     description="Concertina and rectilinear gaits, anchoring curves and quintic joint trajectories; the gait_planner node.",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["gait_planner = snake_gait.gait_planner_node:main"]},
+    entry_points={"console_scripts": ["gait_planner = snake_gait.entry_points:gait_planner"]},
 )

@@ -21,9 +21,9 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "recorder = snake_record.recorder_node:main",
-            "player = snake_record.player_node:main",
-            "snake-bag = snake_record.cli:main",
+            "recorder = snake_record.entry_points:recorder",
+            "player = snake_record.entry_points:player",
+            "snake-bag = snake_record.entry_points:snake_bag",
         ]
     },
 )

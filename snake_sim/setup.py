@@ -19,5 +19,5 @@ setup(
     maintainer_email="snake-stack@example.org",
     description="Kinematic, quasi-static simulator of the snake robot in a pipe; the kinematic_sim node.",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["kinematic_sim = snake_sim.kinematic_sim_node:main"]},
+    entry_points={"console_scripts": ["kinematic_sim = snake_sim.entry_points:kinematic_sim"]},
 )

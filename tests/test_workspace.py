@@ -195,12 +195,25 @@ def test_no_placeholder_executables_and_every_design_node_exists():
         scripts = console_scripts(package)
         for name in executables:
             assert name in scripts, f"{package} lacks the executable {name}"
-            module, _, function = scripts[name].partition(":")
+            module, function = lazy_target(*scripts[name].split(":"))
             source = REPO / package / (module.replace(".", "/") + ".py")
             tree = ast.parse(source.read_text())
             assert any(isinstance(n, ast.FunctionDef) and n.name == function for n in tree.body), (
-                f"{scripts[name]} does not exist"
+                f"{scripts[name]} -> {module}:{function} does not exist"
             )
+
+
+def lazy_target(module: str, name: str) -> tuple[str, str]:
+    """The "module:function" an entry_points.py name hands over to (snake_common.entry)."""
+    package = module.split(".")[0]
+    tree = ast.parse((REPO / package / (module.replace(".", "/") + ".py")).read_text())
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and node.targets[0].id == name:
+            call = node.value
+            assert isinstance(call, ast.Call) and call.func.id == "lazy_main", ast.dump(call)
+            target_module, _, function = call.args[0].value.partition(":")
+            return target_module, function
+    return module, name
 
 
 def test_second_build_has_nothing_to_do():

@@ -51,13 +51,13 @@ def run_node(
     `done` to end the process by itself, and `error` to an exception that then
     decides the exit.
     """
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, _interrupt)
     signal.signal(signal.SIGTERM, _interrupt)
     node = None
     executor = None
     code = 0
     try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         node = factory()
         executor = executor_factory()
         executor.add_node(node)
@@ -76,6 +76,9 @@ def run_node(
         if rclpy.ok():
             raise
     finally:
+        # A second Ctrl-C must not cut close() short (a bag being finished, a bus stopping).
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         if node is not None and close is not None:
             code = close(node) or code
         if executor is not None:
