@@ -53,15 +53,30 @@ def rectilinear(surface, slope=0.0):
 
 
 def static_group_holds(surface, slope, peak_speed, n=8):
-    """One module slides forward at up to peak_speed; the other n - 1 stand. They hold if
-    their static capacity beats its resistance plus their own weight down the slope."""
+    """One module slides forward at speeds from 0+ up to peak_speed; the other n - 1
+    stand. They hold if their static capacity beats its largest resistance over those
+    speeds (at the peak for Coulomb + viscous, at breakaway for Stribeck) plus their own
+    weight down the slope."""
     law = PRESETS[surface]
     a = math.radians(slope)
     w = 0.271 * GRAVITY
-    resistance = law.sliding_coefficient(np.array([peak_speed]))[0] * w * math.cos(a)
+    speeds = np.linspace(1e-7, peak_speed, 4001)
+    resistance = float(law.sliding_coefficient(speeds).max()) * w * math.cos(a)
     resistance += w * math.sin(a)
     capacity = (n - 1) * w * (law.static_coefficient() * math.cos(a) - math.sin(a))
     return capacity >= resistance
+
+
+def losing_slope(surface, peak_speed):
+    """The least slope (deg) at which the standing modules give way while one moves:
+    the root of static_group_holds, bisected between level and standstill."""
+    lo, hi = 0.0, math.degrees(math.atan(PRESETS[surface].static_coefficient()))
+    if not static_group_holds(surface, lo, peak_speed):
+        return lo
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if static_group_holds(surface, mid, peak_speed) else (lo, mid)
+    return hi
 
 
 def peak_linear_speed(plan, cfg):
@@ -71,7 +86,7 @@ def peak_linear_speed(plan, cfg):
 
 
 @pytest.mark.parametrize("surface", ["dry", "oil", "lubricant"])
-@pytest.mark.parametrize("slope", [0.0, 5.0, 8.0])
+@pytest.mark.parametrize("slope", [0.0, 5.0, 8.0, 10.0])
 def test_rectilinear_static_modules_slide_back_exactly_when_the_balance_says(surface, slope):
     over = rectilinear(surface, slope)
     plan = build_plan(resolve(over))
@@ -89,13 +104,28 @@ def test_rectilinear_static_modules_slide_back_exactly_when_the_balance_says(sur
         assert back < 0.0
 
 
-def test_slippery_surfaces_lose_distance_on_a_slope_where_dry_holds():
+@pytest.mark.parametrize("surface", ["oil", "lubricant"])
+def test_slippery_surfaces_lose_distance_on_a_slope_where_dry_holds(surface):
     """The paper's observation (oil and lubricant travel less than dry in rectilinear
-    locomotion, by sliding backward) appears where the statics predicts it."""
-    slope = 5.0
-    advances = {s: run_plan(rectilinear(s, slope))[0] for s in ("dry", "oil")}
-    assert advances["dry"] == pytest.approx(0.04, rel=1e-6)
-    assert advances["oil"] < advances["dry"]
+    locomotion, by sliding backward while the other modules move) appears where the
+    statics predicts it: just past the slope at which the standing modules give way to
+    the moving one, well below the slope at which the robot cannot stand at all. On a level
+    pipe the statics says every preset holds (see docs/sim.md, "Rectilinear
+    locomotion and backward sliding"), and the parametrised test above shows the sim
+    agrees."""
+    over = rectilinear(surface)
+    peak = peak_linear_speed(build_plan(resolve(over)), SimConfig.from_params(over))
+    standstill = math.degrees(math.atan(PRESETS[surface].static_coefficient()))
+    # A tenth into the window: beyond it the sliding modules soon give back more than the
+    # moving one gains (the robot walks backwards), an outcome of the same balance.
+    slope = losing_slope(surface, peak) + 0.1 * (standstill - losing_slope(surface, peak))
+    assert losing_slope(surface, peak) < slope < standstill
+    assert static_group_holds("dry", slope, peak) and not static_group_holds(surface, slope, peak)
+    dry, dry_back, _, _ = run_plan(rectilinear("dry", slope), cycles=2)
+    slippery, back, _, _ = run_plan(rectilinear(surface, slope), cycles=2)
+    assert dry == pytest.approx(0.04, rel=1e-6) and dry_back > -1e-9
+    assert 0.0 < slippery < dry * (1 - 1e-3)  # still walks forward, but loses distance
+    assert back < 0.0  # the standing modules slid backward
 
 
 def concertina_on_slope(slope, voltage, surface="dry"):
