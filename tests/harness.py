@@ -178,6 +178,8 @@ class Graph:
         full_env = dict(os.environ)
         full_env.update(env or {})
         full_env.setdefault("PYTHONUNBUFFERED", "1")
+        # A node outliving a killed test run stops by itself (snake_common.node_main).
+        full_env.setdefault("SNAKE_PARENT_PID", str(os.getpid()))
         # Log lines reach the file as they happen, so wait_for_output can see them.
         full_env.setdefault("RCUTILS_LOGGING_BUFFERED_STREAM", "0")
         process = NodeProcess(argv, full_env, label=name or executable)

@@ -1,7 +1,9 @@
 """run_node: the shared main() of the node processes, in real processes."""
 
+import os
 import signal
 import sys
+from pathlib import Path
 
 import pytest
 from harness import wait_until
@@ -53,3 +55,38 @@ def test_done_ends_the_process_and_close_decides_the_code(graph):
     wait_until(lambda: not probe.running(), 20, "the probe to exit by itself")
     probe.expected_exit = 3
     assert probe.popen.returncode == 3 and "closed" in probe.output()
+
+
+PARENT = """
+import os, subprocess, sys
+child = subprocess.Popen(
+    [sys.executable, "-c", sys.argv[1]],
+    env={**os.environ, "SNAKE_PARENT_PID": str(os.getpid())},
+    stdout=open(sys.argv[2], "wb"), stderr=subprocess.STDOUT,
+)
+print(child.pid, flush=True)
+child.wait()
+"""
+
+
+@pytest.mark.integration
+def test_a_node_whose_parent_is_killed_closes_and_exits_0(graph, tmp_path):
+    log = tmp_path / "probe.log"
+    parent = graph.start(sys.executable, "-c", PARENT, NODE, str(log), ros=False)
+    pid = int(parent.wait_for_output(r"^(\d+)$", timeout=20).group(1))
+    wait_until(lambda: "probe up" in log.read_text(), 20, "the probe to come up")
+    parent.expected_exit = -signal.SIGKILL
+    parent.send_signal(signal.SIGKILL)
+
+    def gone():
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return True
+        # Re-parented to init (or a subreaper) as a zombie until reaped: look at its state.
+        return Path(f"/proc/{pid}/stat").read_text().split(") ")[1].startswith("Z")
+
+    wait_until(gone, 20, "the orphaned probe to stop")
+    text = log.read_text()
+    assert "parent process gone" in text and "closed" in text, text
+    assert "Traceback" not in text

@@ -8,6 +8,7 @@ its bag.
 
 from __future__ import annotations
 
+import os
 import shutil
 import signal
 import subprocess
@@ -34,7 +35,8 @@ class NodeProcess:
         self._log = open(log, "wb")  # noqa: SIM115 - closed in stop()
         self.popen = subprocess.Popen(
             [path, *args],
-            env=dict(env),
+            # run_node stops the node cleanly should this runner die without stopping it.
+            env={**env, "SNAKE_PARENT_PID": str(os.getpid())},
             stdout=self._log,
             stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL,

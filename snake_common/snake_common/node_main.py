@@ -6,10 +6,16 @@ SIGTERM (docker stop) instead raise KeyboardInterrupt in the main thread, so
 the node's close() runs first and the process exits 0 without a traceback.
 A configuration that cannot run (a bad parameter, a missing file) is one line
 on stderr and exit code 1.
+
+A process started with SNAKE_PARENT_PID=<its parent's pid> in its environment
+(the experiment runner, the test harness) also stops that way when the parent
+dies without stopping it (SIGKILL, a crash): it is re-parented, the loop sees
+it, close() runs and a bag being recorded is finished instead of left open.
 """
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 from collections.abc import Callable
@@ -33,6 +39,15 @@ STARTUP_ERRORS: tuple[type[BaseException], ...] = (ParameterError, ParameterExce
 
 def _interrupt(_signum, _frame) -> None:
     raise KeyboardInterrupt
+
+
+def _parent_watch() -> Callable[[], bool]:
+    """A check that is False once the parent named by SNAKE_PARENT_PID is gone."""
+    try:
+        parent = int(os.environ.get("SNAKE_PARENT_PID", ""))
+    except ValueError:
+        return lambda: True
+    return lambda: os.getppid() == parent
 
 
 def run_node(
@@ -61,9 +76,13 @@ def run_node(
         node = factory()
         executor = executor_factory()
         executor.add_node(node)
+        parent_alive = _parent_watch()
         # Bounded waits: Python handles the signal only between them.
         while rclpy.ok() and not getattr(node, "done", False):
             executor.spin_once(timeout_sec=0.1)
+            if not parent_alive():
+                print(f"{name}: parent process gone: stopping", file=sys.stderr)
+                break
         if getattr(node, "error", None) is not None:
             raise node.error
     except (KeyboardInterrupt, ExternalShutdownException):
