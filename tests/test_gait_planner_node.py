@@ -335,12 +335,11 @@ def test_a_new_rate_when_idle_restarts_the_stream_at_that_rate(graph):
     assert not refused.successful and "gait.rate_hz" in refused.reason
 
 
-# Known nondeterminism, under investigation (issue 4 note): about one run in three
-# on this machine ends ~7 % short; reruns keep CI meaningful meanwhile.
-@pytest.mark.flaky(reruns=2)
 def test_closed_loop_with_kinematic_sim_advances_eq1(graph):
     """The whole loop on sim time: kinematic_sim (its own process, owning /clock) measures
     the joints, pressing anchors stop at the walls, and the phases wait for them."""
+    from test_sim_graph import cycle_starts, head_at
+
     from snake_msgs.msg import BodyState
 
     shared_params = {
@@ -351,14 +350,18 @@ def test_closed_loop_with_kinematic_sim_advances_eq1(graph):
     graph.start("kinematic_sim", params=dict(shared_params, **{"sim.mode": "fast"}))
     start(graph, **{"use_sim_time": True, "gait.closed_loop": True, "gait.phase_timeout_s": 5.0})
     plan = build_plan(resolve_gait({}))
-    bodies = graph.subscribe("/snake/body_state", BodyState, QoSProfile(depth=10))
+    bodies = graph.subscribe("/snake/body_state", BodyState, QoSProfile(depth=1000))
+    gait = graph.subscribe("/snake/gait_state", GaitState, QoSProfile(depth=1000))
+    # Both streams reach us before the goal: the approach then covers cycle 1's start.
+    wait_until(lambda: bodies and gait, 20.0, "body_state and gait_state")
     goal = Goal(graph, cycles=2)
-    wait_until(lambda: any(fb.cycle == 1 for fb in goal.feedback) and bodies, 60.0, "cycle 1")
-    head_at_cycle_start = bodies[-1].head_x
-    result = goal.result(timeout=120.0).result
+    result = goal.result(timeout=180.0).result
     assert result.success, result.message
     wait_until(lambda: bodies[-1].header.stamp != bodies[-2].header.stamp, 10.0, "a new body_state")
-    advance = bodies[-1].head_x - head_at_cycle_start
-    # from the start of cycle 1 (after the approach) to the end of cycle 2
+    # From the start of cycle 1 (after the approach) to where the robot stopped after
+    # cycle 2. The start is read at cycle 1's sim time: sampled when the feedback
+    # reached this process it was late by what the sim ran on meanwhile (0.7 s of sim
+    # time in a loaded run here; 1.5 s is 15 mm into the push: the 7 % short once seen).
+    advance = bodies[-1].head_x - head_at(list(bodies), cycle_starts(list(gait))[1])
     assert advance == pytest.approx(2 * plan.predicted_cycle_distance, rel=0.02)
     goal.destroy()

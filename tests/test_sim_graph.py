@@ -23,6 +23,29 @@ def eq1(d=0.12, w=0.08, length=0.13, protrusion=0.05):
     return 2 * length * (1 - math.cos(math.asin((d - w) / length))) + 2 * protrusion
 
 
+def seconds(stamp) -> float:
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def cycle_starts(gait_states) -> dict[int, float]:
+    """Sim time at which each cycle began: the stamp of its first gait_state."""
+    starts: dict[int, float] = {}
+    for g in gait_states:
+        if g.cycle >= 1:
+            starts.setdefault(g.cycle, seconds(g.header.stamp))
+    return starts
+
+
+def head_at(bodies, t: float) -> float:
+    """head_x at sim time t, read on the sim's clock (body_state stamps), not when the
+    test happens to look: in fast mode the sim runs on while a message is on its way.
+    The latest state stamped at or before t, as a message of a loaded test process
+    may be lost; a cycle starts only once the robot has stopped, so that is exact."""
+    before = [b for b in bodies if seconds(b.header.stamp) <= t + 1e-9]
+    assert before, f"no body_state stamped at or before {t:.3f} s"
+    return max(before, key=lambda b: seconds(b.header.stamp)).head_x
+
+
 def test_locomote_goal_moves_the_simulated_robot_by_eq1(graph):
     params = {"use_sim_time": True, **IDEAL}
     bodies: list = []
@@ -32,9 +55,9 @@ def test_locomote_goal_moves_the_simulated_robot_by_eq1(graph):
         with lock:
             bodies.append(msg)
 
-    graph.node.create_subscription(BodyState, f"{NS}/body_state", on_body, 100)
+    graph.node.create_subscription(BodyState, f"{NS}/body_state", on_body, 1000)
     clock = graph.subscribe("/clock", Clock)
-    gait = graph.subscribe(f"{NS}/gait_state", GaitState, qos=100)
+    gait = graph.subscribe(f"{NS}/gait_state", GaitState, qos=1000)
     graph.start("kinematic_sim", params=params).wait_for_output("ready", timeout=30)
     # Closed loop (gait_planner's default): each phase starts when joint_states show
     # the previous one done, so the sim's measured joints pace the gait.
@@ -52,14 +75,10 @@ def test_locomote_goal_moves_the_simulated_robot_by_eq1(graph):
     assert outcome.success, outcome.message
     assert outcome.cycles_completed == 2
     # Head position at each cycle start (gait_state's cycle counter) and at the end.
-    starts = {}
-    for g in list(gait):
-        if g.cycle >= 1 and g.cycle not in starts:
-            starts[g.cycle] = g.header.stamp
     with lock:
-        by_stamp = {(b.header.stamp.sec, b.header.stamp.nanosec): b.head_x for b in bodies}
-        end = bodies[-1].head_x
-    marks = [by_stamp[(s.sec, s.nanosec)] for _, s in sorted(starts.items())] + [end]
+        seen = list(bodies)
+    marks = [head_at(seen, t) for _, t in sorted(cycle_starts(list(gait)).items())]
+    marks.append(seen[-1].head_x)
     assert len(marks) == 3
     for a, b in itertools.pairwise(marks):
         assert b - a == pytest.approx(eq1(), rel=0.02)
