@@ -178,6 +178,11 @@ def test_an_integer_given_for_a_float_is_taken_and_a_string_refused():
         st.text(
             st.characters(whitelist_categories=("L", "N"), whitelist_characters="._-"), max_size=12
         ),
+        st.sampled_from(["-", "on", "No", "~", "1e5", "0x1F", "a: b", "it's", "[1]", "#x"]),
+        # Anything a command line can carry (no NUL, no lone surrogates).
+        st.text(
+            st.characters(blacklist_categories=("Cs",), blacklist_characters="\x00"), max_size=12
+        ),
     )
 )
 def test_format_param_reads_back_as_the_same_value_and_type(value):

@@ -7,9 +7,25 @@ import re
 from collections.abc import Iterable, Mapping
 from typing import Any
 
-_LOOKS_TYPED = re.compile(
-    r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?|true|false|True|False|\.nan|null|~"
-)
+# Plain YAML scalars that stay strings; anything else is quoted ("-", "1e5", "on", "a: b").
+_PLAIN = re.compile(r"[A-Za-z_][A-Za-z0-9_./]*")
+_YAML_WORDS = {"true", "false", "yes", "no", "on", "off", "y", "n", "null", "nan", "inf"}
+
+
+def _yaml_char(c: str) -> str:
+    """c inside a YAML double-quoted scalar: printable as is, the rest as an escape."""
+    if c in '"\\':
+        return "\\" + c
+    if c.isprintable() and c not in "\u2028\u2029":
+        return c
+    code = ord(c)
+    return (
+        f"\\x{code:02x}"
+        if code < 0x100
+        else f"\\u{code:04x}"
+        if code < 0x10000
+        else f"\\U{code:08x}"
+    )
 
 
 def format_param(value: Any) -> str:
@@ -23,8 +39,9 @@ def format_param(value: Any) -> str:
         # YAML reads "1e+16" as a string; "1.0e+16" is a float everywhere.
         return text.replace("e", ".0e") if "e" in text and "." not in text else text
     if isinstance(value, str):
-        # A string that YAML would read as a number, bool or null stays a string.
-        return f"'{value}'" if value == "" or _LOOKS_TYPED.fullmatch(value) else value
+        if _PLAIN.fullmatch(value) and value.lower() not in _YAML_WORDS:
+            return value
+        return '"' + "".join(_yaml_char(c) for c in value) + '"'
     if isinstance(value, (list, tuple)):
         return "[" + ",".join(format_param(v) for v in value) + "]"
     return str(value)
