@@ -1,5 +1,6 @@
 """The harness itself, proven with real processes over real DDS."""
 
+import math
 import os
 import signal
 import sys
@@ -26,10 +27,32 @@ def test_session_has_its_own_localhost_domain(ros_domain):
 def test_ros_arguments_format_parameters_as_rcl_parses_them():
     argv = ros_arguments({"a.b": 1.5, "flag": True, "s": "", "n": 3, "l": [1, 2]}, name="x")
     assert argv == [
-        "--ros-args", "-p", "a.b:=1.5", "-p", "flag:=true", "-p", "s:=''",
+        "--ros-args", "-p", "a.b:=1.5", "-p", "flag:=true", "-p", 's:=""',
         "-p", "n:=3", "-p", "l:=[1,2]", "-r", "__node:=x",
     ]  # fmt: skip
-    assert format_param("8") == "'8'"  # stays a string, not an int
+    assert format_param("8") == '"8"'  # stays a string, not an int
+
+
+def test_rcl_reads_formatted_parameters_back_as_the_values_given():
+    """rcl's own parser (not a YAML stand-in) on the awkward cases of format_param."""
+    import rclpy
+    from rclpy.node import Node
+
+    values = {"dash": "-", "word": "on", "mixed": "it's \"q\"\x01é𐀀", "empty": "", "digits": "8",
+              "f": 1e16, "i": -3, "b": False, "nan": float("nan")}  # fmt: skip
+    context = rclpy.Context()
+    rclpy.init(args=ros_arguments(values), context=context)
+    try:
+        node = Node("fmt", context=context, automatically_declare_parameters_from_overrides=True)
+        for key, value in values.items():
+            got = node.get_parameter(key).value
+            if key == "nan":
+                assert math.isnan(got)
+            else:
+                assert got == value and type(got) is type(value), key
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
 
 
 @pytest.mark.integration
