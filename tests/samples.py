@@ -59,6 +59,7 @@ def sample_messages() -> dict[str, object]:
             module_headings=[0.3 * (-1) ** i for i in range(n)],
             wall_contact=[i % 2 == 0 for i in range(n)],
             normal_force=[1.5 * i for i in range(n)],
+            support_force=[2.6 + 0.1 * i for i in range(n)],
             friction_force=[-0.4 * i for i in range(n)],
             velocity=[0.01 * i for i in range(n)],
             head_x=1.25,

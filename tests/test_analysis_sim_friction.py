@@ -62,3 +62,28 @@ def test_an_asymmetric_surface_is_seen_as_asymmetric(tmp_path):
     assert asym["symmetric_within_2_sigma"] is False
     # (mu+ - mu-) / mean with mu- = 1.25 mu+
     assert asym["relative_difference"]["mu_coulomb"] == pytest.approx(-0.25 / 1.125, rel=1e-3)
+
+
+def test_the_analysis_takes_the_normal_force_from_body_states_support_force(tmp_path):
+    """In a tube the floor carries less or more than m g (the wedge, docs/sim.md), and
+    body_state reports it: the friction coefficient is friction over that support, not
+    over the weight. Here the support is doubled and the friction with it."""
+    rec, cfg = simulate(**{"pipe.surface": "dry"})
+    b = rec.body
+    weight = cfg.module_mass * GRAVITY
+    support = np.full(b.velocity.shape, 2.0 * weight)
+    doubled = BodySeries(
+        b.t,
+        b.positions,
+        b.head_x,
+        b.normal_force,
+        2.0 * b.friction_force,
+        b.velocity,
+        support_force=support,
+    )
+    s = analyses.analyse(
+        "friction", [Recording(name="sim", body=doubled, parameters=rec.parameters)], tmp_path
+    )
+    best = next(f for f in s["fits"] if f["model"] == "coulomb")
+    assert best["params"]["mu_coulomb"] == pytest.approx(PRESETS["dry"].mu_coulomb, rel=2e-3)
+    assert s["normal_force_N"] == pytest.approx(2.0 * weight, rel=1e-2)

@@ -113,8 +113,9 @@ def friction_samples(
 
     Simulation (body_state): v and the friction force on the head module; the
     force on a module opposes its motion, so the paper's F_f (signed with v)
-    is its negative. The normal force is the floor's m g cos(slope) plus the
-    wall normal force body_state reports.
+    is its negative. The normal force is the floor's support force plus the
+    wall normal force, both from body_state (m g cos(slope) for the floor in
+    bags recorded before body_state carried support_force).
 
     Real robot (module_states only): v from the derivative of the head's linear
     joint, the force from the module's current with the L12's force constant,
@@ -128,7 +129,8 @@ def friction_samples(
         b = rec.body
         v = b.velocity[:, head]
         force = -b.friction_force[:, head]
-        normal = weight + np.abs(b.normal_force[:, head])
+        support = weight if b.support_force is None else b.support_force[:, head]
+        normal = support + np.abs(b.normal_force[:, head])
         return v, force, normal, "body_state"
     if rec.modules is None:
         raise RecordingError(f"{rec.name}: neither body_state nor module_states")

@@ -101,12 +101,15 @@ def _body(msgs) -> BodySeries:
     for r, m in enumerate(msgs):
         for k, p in enumerate(m.module_positions):
             pos[r, k] = (p.x, p.y, p.z)
+    # Absent from bags recorded before BodyState had the field.
+    support = [list(getattr(m, "support_force", [])) for m in msgs]
     return BodySeries(
         t=np.array([stamp(m) for m in msgs]),
         positions=pos,
         head_x=np.array([m.head_x for m in msgs]),
         normal_force=_pad([m.normal_force for m in msgs], n),
         friction_force=_pad([m.friction_force for m in msgs], n),
+        support_force=_pad(support, n) if all(len(s) == n for s in support) else None,
         velocity=_pad([m.velocity for m in msgs], n),
         headings=_pad([m.module_headings for m in msgs], n),
     )

@@ -62,6 +62,7 @@ class BodySeries:
     friction_force: np.ndarray  # (T, N) N, along x
     velocity: np.ndarray  # (T, N) m/s along x
     headings: np.ndarray | None = None  # (T, N) rad
+    support_force: np.ndarray | None = None  # (T, N) N, floor normal force
 
     def __post_init__(self):
         _check_lengths(
@@ -72,6 +73,7 @@ class BodySeries:
             normal_force=self.normal_force,
             friction_force=self.friction_force,
             velocity=self.velocity,
+            **({} if self.support_force is None else {"support_force": self.support_force}),
         )
 
 

@@ -97,6 +97,7 @@ def body_state_msg(snap: Snapshot, stamp: Time) -> BodyState:
         module_headings=[float(h) for h in snap.heading],
         wall_contact=[bool(c) for c in snap.wall_contact],
         normal_force=[float(f) for f in snap.normal_force],
+        support_force=[float(f) for f in snap.support_force],
         friction_force=[float(f) for f in snap.friction_force],
         velocity=[float(v) for v in snap.velocity],
         head_x=float(snap.head_x),
