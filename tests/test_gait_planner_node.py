@@ -263,7 +263,7 @@ def test_ctrl_c_during_a_goal_exits_cleanly(graph):
 
 
 def test_runs_on_sim_time_faster_than_real_time(graph):
-    """With use_sim_time the plan follows /clock; here /clock runs 20 times faster."""
+    """With use_sim_time the plan follows /clock; here /clock runs about 5 times faster."""
     import threading
     import time
 
@@ -274,12 +274,14 @@ def test_runs_on_sim_time_faster_than_real_time(graph):
 
     def tick():
         while sim["run"]:
-            sim["t"] += 0.02  # 20 ms of sim time per ms of wall time
+            # 50 ms of sim time per (at least) 10 ms of wall time; a faster /clock only
+            # floods the node's executor with clock callbacks.
+            sim["t"] += 0.05
             msg = Clock()
             msg.clock.sec = int(sim["t"])
             msg.clock.nanosec = int((sim["t"] % 1.0) * 1e9)
             clock.publish(msg)
-            time.sleep(0.001)
+            time.sleep(0.01)
 
     thread = threading.Thread(target=tick, daemon=True)
     thread.start()
@@ -288,19 +290,26 @@ def test_runs_on_sim_time_faster_than_real_time(graph):
         msg = graph.wait_for_message("/snake/joint_commands", JointState, timeout=10.0)
         assert msg.header.stamp.sec >= 1000  # stamped with the sim clock
         plan = build_plan(resolve_gait({}))
-        wall = time.monotonic()
-        sim_start = sim["t"]  # the goal began at or after this sim time
+        states = graph.subscribe("/snake/gait_state", GaitState, QoSProfile(depth=1000))
         goal = Goal(graph, cycles=1)
         result = goal.result(timeout=60.0).result
-        sim_span = sim["t"] - sim_start  # and ended at or before this one
-        wall = time.monotonic() - wall
         assert result.success, result.message
-        # The cycle followed the sim clock: it cannot have taken less than its planned
-        # sim duration (a wall-clock planner would need 20x more /clock), and it took
-        # far less wall time than that. (How much more sim time it took depends on
-        # how fast the node keeps up with a 20x clock, so no upper bound is claimed.)
-        assert sim_span >= plan.cycle_duration
-        assert wall < plan.cycle_duration / 2
+        # Where in the cycle the plan was, against the sim stamp of the message: a plan on
+        # the sim clock advances one second of cycle per second of sim time; one on the
+        # wall clock would advance about 1/5 of that.
+        starts = np.concatenate(([0.0], np.cumsum([p.duration for p in plan.phases])))
+        in_cycle = [m for m in list(states) if m.cycle == 1]
+        stamp = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in in_cycle])
+        # However few ticks a loaded node manages at 5x, they must span the cycle.
+        assert len(in_cycle) >= 3 and np.ptp(stamp) >= 0.3 * plan.cycle_duration, [
+            (m.cycle, m.phase, m.header.stamp.sec) for m in states
+        ]
+        where = np.array(
+            [starts[m.phase - 1] + m.phase_progress * plan.phases[m.phase - 1].duration
+             for m in in_cycle]
+        )  # fmt: skip
+        rate = np.polyfit(stamp - stamp[0], where, 1)[0]
+        assert rate == pytest.approx(1.0, abs=0.1)
         goal.destroy()
     finally:
         sim["run"] = False
@@ -364,4 +373,21 @@ def test_closed_loop_with_kinematic_sim_advances_eq1(graph):
     # time in a loaded run here; 1.5 s is 15 mm into the push: the 7 % short once seen).
     advance = bodies[-1].head_x - head_at(list(bodies), cycle_starts(list(gait))[1])
     assert advance == pytest.approx(2 * plan.predicted_cycle_distance, rel=0.02)
+    goal.destroy()
+
+
+def test_a_goal_runs_on_a_one_cpu_machine(graph):
+    """A goal's execute loop holds an executor thread for the whole goal. With rclpy's
+    default pool (one thread per CPU the process may use) a one-core robot PC would
+    have none left for the tick: no commands, and the goal would never end. taskset
+    gives the node one CPU."""
+    proc = graph.start(
+        "taskset", "-c", "0", "gait_planner", params={**FAST, "gait.closed_loop": False}
+    )
+    proc.wait_for_output(r"streaming joint_commands", timeout=20.0)
+    goal = Goal(graph, cycles=1)
+    commands = graph.subscribe("/snake/joint_commands", JointState, QoSProfile(depth=1000))
+    result = goal.result(timeout=30.0).result
+    assert result.success and result.cycles_completed == 1, result.message
+    assert len(commands) > 10  # streamed while the goal ran
     goal.destroy()

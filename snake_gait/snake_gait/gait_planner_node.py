@@ -365,7 +365,10 @@ def main(args=None) -> None:
         GaitPlannerNode,
         args,
         startup_errors=(GaitError,),
-        executor_factory=MultiThreadedExecutor,
+        # A goal's execute loop holds one thread for the whole goal; the tick, /clock,
+        # joint_states and the action plumbing need threads of their own whatever the
+        # CPU count (the default pool is os.cpu_count(): 1 on a one-core robot PC).
+        executor_factory=lambda: MultiThreadedExecutor(num_threads=4),
         close=lambda node: node.end_goals(),
     )
 
