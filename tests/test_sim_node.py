@@ -237,8 +237,10 @@ def test_fast_mode_time_waits_for_the_commanders_first_command(graph):
 def test_fast_mode_runs_on_when_a_commander_never_commands(graph):
     graph.node.create_publisher(JointState, f"{NS}/joint_commands", 10)
     clocks = graph.subscribe("/clock", Clock, qos=100)
-    proc = graph.start("kinematic_sim", params={"use_sim_time": True})
-    # The wait for the first command is bounded (10 s of wall time), then time runs
-    # free: the commander sends nothing, so there is nothing to wait for at each step.
-    proc.wait_for_output(r"no joint_commands within 10 s of a publisher appearing", 40)
+    proc = graph.start(
+        "kinematic_sim", params={"use_sim_time": True, "sim.first_command_timeout": 1.0}
+    )
+    # The wait for the first command is bounded (sim.first_command_timeout of wall time),
+    # then time runs free: the commander sends nothing, so nothing to wait for per step.
+    proc.wait_for_output(r"no joint_commands within 1 s of a publisher appearing", 40)
     wait_until(lambda: any(seconds(c.clock) >= 2.0 for c in list(clocks)), 20, "2 s of sim time")

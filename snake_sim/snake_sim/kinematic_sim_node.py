@@ -15,7 +15,7 @@ fast mode (sim.mode fast, or auto with use_sim_time): the node owns /clock.
   publisher exists, and then until its first command has arrived. A commander
   on sim time (gait_planner's timer) cannot send before time moves, so time may
   run one command period past the moment the commander appeared; there it waits
-  for the first command, at most FIRST_COMMAND_TIMEOUT of wall time (then it
+  for the first command, at most sim.first_command_timeout of wall time (then it
   warns and runs on without waiting until a command comes). Never when nobody
   publishes joint_commands once time has started. sim.real_time_factor > 0
   caps the pace. Identical inputs give identical runs, from the first step.
@@ -55,7 +55,6 @@ FAST_TICK = 0.0005  # s of wall time between checks of the step lock
 CLOCK_REPEAT = 0.05  # s of wall time between repeats of the /clock the lock waits at
 # s of wall time a new commander has to send its first command: generous, as a
 # runner may create its publisher well before it commands (the recorder check).
-FIRST_COMMAND_TIMEOUT = 10.0
 
 
 def _config_reason(values: dict) -> str | None:
@@ -87,7 +86,7 @@ class KinematicSim(Node):
         self.clock_sent = -math.inf  # wall time of the latest /clock
         self.commander_since: float | None = None  # sim time the commander(s) appeared
         self.first_pending = False  # the commander's first command has not come yet
-        self.silent = False  # a commander that sent nothing in FIRST_COMMAND_TIMEOUT
+        self.silent = False  # a commander that sent nothing in sim.first_command_timeout
         self.lock_timeouts = 0  # due commands the lock stopped waiting for
         self.wall_start = time.monotonic()
         self.sim_start = 0.0
@@ -199,10 +198,11 @@ class KinematicSim(Node):
             # fires one period after it appeared. Past that, nothing but its command moves time.
             if self.clock_time < self.commander_since + period - 1e-9:
                 return self._wait(self._values["sim.lock_timeout"])
-            if self._wait(FIRST_COMMAND_TIMEOUT):
+            bound = self._values["sim.first_command_timeout"]
+            if self._wait(bound):
                 self.first_pending, self.silent = False, True
                 self.get_logger().warning(
-                    f"no joint_commands within {FIRST_COMMAND_TIMEOUT:g} s of a publisher "
+                    f"no joint_commands within {bound:g} s of a publisher "
                     f"appearing (sim time {self.clock_time:.3f} s): stepping without waiting "
                     "until the first command arrives"
                 )

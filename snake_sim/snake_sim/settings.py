@@ -37,6 +37,15 @@ SIM = (
         "fast mode: sim time starts only once a joint_commands publisher exists, and "
         "goes no further than one command period until its first command arrives",
     ),
+    ParamSpec(
+        "sim.first_command_timeout",
+        10.0,
+        "fast mode: wall time a new commander may take for its first command before "
+        "sim time runs on without it",
+        "s",
+        min=0.0,
+        max=3600.0,
+    ),
     ParamSpec("sim.start_x", 0.0, "x of the head's front at reset", "m", min=-100.0, max=100.0),
     ParamSpec(
         "sim.obstacle_x",
