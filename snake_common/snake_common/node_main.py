@@ -2,8 +2,12 @@
 
 rclpy's own signal handler tears the context down the moment Ctrl-C arrives,
 while timers, bus threads or running goals may still publish; here SIGINT and
-SIGTERM (docker stop) instead raise KeyboardInterrupt in the main thread, so
-the node's close() runs first and the process exits 0 without a traceback.
+SIGTERM (docker stop) instead set a flag that the spin loop checks between its
+bounded waits, so the node's close() runs first and the process exits 0
+without a traceback. A flag, not an exception: a KeyboardInterrupt raised into
+whatever Python code the signal lands in escapes as a RuntimeError when that
+code is rclpy converting a message for C++ (seen: "Unable to convert call
+argument '0' to Python object" from take_message).
 A configuration that cannot run (a bad parameter, a missing file) is one line
 on stderr and exit code 1.
 
@@ -18,6 +22,7 @@ from __future__ import annotations
 import os
 import signal
 import sys
+import threading
 from collections.abc import Callable
 from typing import NoReturn
 
@@ -35,10 +40,6 @@ except ImportError:  # pragma: no cover - other rclpy builds
     RCLError = RuntimeError
 
 STARTUP_ERRORS: tuple[type[BaseException], ...] = (ParameterError, ParameterException)
-
-
-def _interrupt(_signum, _frame) -> None:
-    raise KeyboardInterrupt
 
 
 def _parent_watch() -> Callable[[], bool]:
@@ -66,25 +67,27 @@ def run_node(
     `done` to end the process by itself, and `error` to an exception that then
     decides the exit.
     """
-    signal.signal(signal.SIGINT, _interrupt)
-    signal.signal(signal.SIGTERM, _interrupt)
+    stop = threading.Event()
+    signal.signal(signal.SIGINT, lambda _signum, _frame: stop.set())
+    signal.signal(signal.SIGTERM, lambda _signum, _frame: stop.set())
     node = None
     executor = None
     code = 0
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-        node = factory()
-        executor = executor_factory()
-        executor.add_node(node)
-        parent_alive = _parent_watch()
-        # Bounded waits: Python handles the signal only between them.
-        while rclpy.ok() and not getattr(node, "done", False):
-            executor.spin_once(timeout_sec=0.1)
-            if not parent_alive():
-                print(f"{name}: parent process gone: stopping", file=sys.stderr)
-                break
-        if getattr(node, "error", None) is not None:
-            raise node.error
+        node = None if stop.is_set() else factory()
+        if node is not None and not stop.is_set():
+            executor = executor_factory()
+            executor.add_node(node)
+            parent_alive = _parent_watch()
+            # Bounded waits: the flag is seen within 0.1 s (plus a running callback).
+            while not stop.is_set() and rclpy.ok() and not getattr(node, "done", False):
+                executor.spin_once(timeout_sec=0.1)
+                if not parent_alive():
+                    print(f"{name}: parent process gone: stopping", file=sys.stderr)
+                    break
+            if getattr(node, "error", None) is not None:
+                raise node.error
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except STARTUP_ERRORS + tuple(startup_errors) as exc:
