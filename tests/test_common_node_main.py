@@ -90,3 +90,52 @@ def test_a_node_whose_parent_is_killed_closes_and_exits_0(graph, tmp_path):
     text = log.read_text()
     assert "parent process gone" in text and "closed" in text, text
     assert "Traceback" not in text
+
+
+FLOODED = """
+import rclpy
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from snake_common.node_main import run_node
+
+class Flooded(Node):
+    def __init__(self):
+        super().__init__("flooded")
+        self.count = 0
+        self.create_subscription(JointState, "/flood", self.on_message, 100)
+
+    def on_message(self, _msg):
+        self.count += 1
+        if self.count == 200:
+            print("flooded", flush=True)
+
+run_node("flooded", Flooded)
+"""
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize("attempt", range(6))
+def test_ctrl_c_while_messages_pour_in_exits_0(graph, attempt):
+    """Most of a flooded node's time goes into rclpy converting messages; a Ctrl-C that
+    lands there must still be a clean stop (an exception raised into that code came out
+    as a RuntimeError and exit 1)."""
+    from sensor_msgs.msg import JointState
+
+    publisher = graph.node.create_publisher(JointState, "/flood", 100)
+    names = [f"joint_{i}" for i in range(200)]
+    msg = JointState(name=names, position=[0.1] * 200, velocity=[0.2] * 200)
+    probe = graph.start(sys.executable, "-c", FLOODED, ros=False)
+
+    def flood():
+        for _ in range(50):
+            publisher.publish(msg)
+        return "flooded" in probe.output() or not probe.running()
+
+    wait_until(flood, 30, "the flooded node to take 200 messages")
+    for _ in range(200):
+        publisher.publish(msg)
+    probe.send_signal(signal.SIGINT)
+    while probe.running():
+        publisher.publish(msg)
+    probe.assert_clean_exit()
+    graph.processes.remove(probe)
