@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import importlib
 import signal
-import sys
 from collections.abc import Callable
 
 
@@ -36,8 +35,3 @@ def lazy_main(target: str) -> Callable[[], object]:
 
     main.__doc__ = f"Run {target} (imported on call)."
     return main
-
-
-if __name__ == "__main__":  # pragma: no cover - python -m snake_common.entry pkg.mod:fn
-    sys.argv.pop(0)
-    sys.exit(lazy_main(sys.argv[0])())

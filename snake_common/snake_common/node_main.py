@@ -88,7 +88,7 @@ def run_node(
                     break
             if getattr(node, "error", None) is not None:
                 raise node.error
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except ExternalShutdownException:
         pass
     except STARTUP_ERRORS + tuple(startup_errors) as exc:
         text = str(exc)

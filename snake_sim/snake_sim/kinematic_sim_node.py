@@ -53,8 +53,6 @@ MARKER_PERIOD = 0.1  # s of sim time
 DIAGNOSTIC_PERIOD = 1.0  # s of sim time
 FAST_TICK = 0.0005  # s of wall time between checks of the step lock
 CLOCK_REPEAT = 0.05  # s of wall time between repeats of the /clock the lock waits at
-# s of wall time a new commander has to send its first command: generous, as a
-# runner may create its publisher well before it commands (the recorder check).
 
 
 def _config_reason(values: dict) -> str | None:
