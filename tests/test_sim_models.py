@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from snake_sim.actuators import limits, module_currents
 from snake_sim.balance import solve_balance
@@ -218,6 +218,11 @@ def test_config_yaml_lists_every_sim_parameter_with_its_default(repo):
     seed=st.integers(0, 2**16),
     band=st.sampled_from([0.02, 0.05, 0.2]),
 )
+# Shapes on which batch adds against single drops cycled and the tail ended up to 4.6 mm
+# inside the wall (found by this test; 13 of 7200 seeds in a sweep, none since).
+@example(n=7, seed=513, band=0.05)
+@example(n=5, seed=81, band=0.05)
+@example(n=8, seed=115, band=0.2)
 def test_lateral_solution_is_feasible_complementary_and_torque_bounded(n, seed, band):
     """Random commanded shapes: the bodies' ends end inside the pipe, wall forces push
     only where an end touches, no servo exceeds its stall torque, tau = J^T lambda."""

@@ -134,7 +134,8 @@ def _active_set(g, b, h_inv, dz_free, warm):
         viol = g @ dz - b
         viol[active] = -np.inf
         if viol.max() > TOL_Y:
-            # Add every violated point at once (its more violated side).
+            # Add every violated point at once (its more violated side) first, then
+            # only the most violated: batch adds against single drops can cycle.
             taken = {c % n_points for c in active}
             for c in np.argsort(-viol):
                 if viol[c] <= TOL_Y:
@@ -142,6 +143,8 @@ def _active_set(g, b, h_inv, dz_free, warm):
                 if c % n_points not in taken:
                     active.append(int(c))
                     taken.add(c % n_points)
+                    if iteration >= BATCH_ITERATIONS:
+                        break
             active.sort()
             continue
         break
