@@ -40,7 +40,7 @@ def stream(rate_hz: float) -> list[dict]:
     arrivals: list[float] = []
     try:
         proc = graph.start("gait_planner", params={"gait.rate_hz": rate_hz})
-        graph.node.create_subscription(
+        graph.subscription(
             JointState,
             "/snake/joint_commands",
             lambda _m: arrivals.append(time.monotonic()),
@@ -75,7 +75,6 @@ def stream(rate_hz: float) -> list[dict]:
 
 def goal_cpu(rate_hz: float = 500.0, cycles: int = 5) -> list[dict]:
     from harness import wait_until
-    from rclpy.action import ActionClient
     from snake_gait.params import resolve_gait
     from snake_gait.plan import build_plan
 
@@ -86,7 +85,7 @@ def goal_cpu(rate_hz: float = 500.0, cycles: int = 5) -> list[dict]:
     graph = _graph()
     try:
         proc = graph.start("gait_planner", params=params)
-        client = ActionClient(graph.node, Locomote, "/snake/locomote")
+        client = graph.action_client(Locomote, "/snake/locomote")
         if not client.wait_for_server(timeout_sec=30.0):
             raise RuntimeError("no locomote action server")
         sent = client.send_goal_async(Locomote.Goal(cycles=cycles))

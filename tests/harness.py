@@ -24,6 +24,7 @@ from typing import Any
 
 from snake_common.domains import claim_domain_id, release_domain_id
 from snake_common.node_args import format_param, ros_arguments
+from snake_common.spin_thread import SpinThread
 
 __all__ = [
     "Graph",
@@ -143,18 +144,41 @@ class Graph:
         self.node = rclpy.create_node(node_name, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
-        self._spin = threading.Thread(target=self._spin_forever, daemon=True)
-        self._spin.start()
+        self._spin = SpinThread(self.executor, self.context, name="graph-spin").start()
         self._subscriptions: list[Any] = []
 
-    def _spin_forever(self) -> None:
-        from rclpy.executors import ExternalShutdownException
+    # entities ------------------------------------------------------------------
+    # Created and destroyed only while the spin thread is paused (snake_common.spin_thread).
+    def paused(self):
+        return self._spin.paused()
 
-        try:
-            while self.context.ok():
-                self.executor.spin_once(timeout_sec=0.05)
-        except ExternalShutdownException:
-            pass
+    def publisher(self, msg_type: Any, topic: str, qos: Any = 10) -> Any:
+        with self.paused():
+            return self.node.create_publisher(msg_type, topic, qos)
+
+    def subscription(self, msg_type: Any, topic: str, callback: Callable, qos: Any = 10, **kw):
+        with self.paused():
+            return self.node.create_subscription(msg_type, topic, callback, qos, **kw)
+
+    def action_client(self, action_type: Any, name: str) -> Any:
+        from rclpy.action import ActionClient
+
+        with self.paused():
+            return ActionClient(self.node, action_type, name)
+
+    def destroy(self, *entities: Any) -> None:
+        """Destroy publishers, subscriptions, clients or action clients of the probe node."""
+        from rclpy.action import ActionClient
+        from rclpy.client import Client
+        from rclpy.publisher import Publisher
+        from rclpy.subscription import Subscription
+
+        # node.destroy_* also drops the entity from the lists the executor waits on.
+        how = {Publisher: self.node.destroy_publisher, Subscription: self.node.destroy_subscription,
+               Client: self.node.destroy_client, ActionClient: ActionClient.destroy}  # fmt: skip
+        with self.paused():
+            for entity in entities:
+                next(f for t, f in how.items() if isinstance(entity, t))(entity)
 
     # processes -----------------------------------------------------------------
     def start(
@@ -209,7 +233,7 @@ class Graph:
             with lock:
                 received.append(msg)
 
-        sub = self.node.create_subscription(msg_type, topic, store, qos, raw=raw)
+        sub = self.subscription(msg_type, topic, store, qos, raw=raw)
         self._subscriptions.append(sub)
         return received
 
@@ -253,13 +277,14 @@ class Graph:
         for sub in list(self._subscriptions):
             callback_list = getattr(sub.callback, "__closure__", None) or ()
             if any(cell.cell_contents is received for cell in callback_list):
-                self.node.destroy_subscription(sub)
                 self._subscriptions.remove(sub)
+                self.destroy(sub)
 
     def wait_for_service(self, name: str, srv_type: Any, timeout: float = 10.0) -> Any:
-        client = self.node.create_client(srv_type, name)
+        with self.paused():
+            client = self.node.create_client(srv_type, name)
         if not client.wait_for_service(timeout_sec=timeout):
-            self.node.destroy_client(client)
+            self.destroy(client)
             raise HarnessError(f"timed out after {timeout:.1f} s waiting for service {name}")
         return client
 
@@ -270,7 +295,7 @@ class Graph:
             wait_until(future.done, timeout, f"a response from {name}")
             return future.result()
         finally:
-            self.node.destroy_client(client)
+            self.destroy(client)
 
     # teardown ------------------------------------------------------------------
     def stop_all(self) -> list[str]:
@@ -289,9 +314,9 @@ class Graph:
 
     def shutdown(self) -> None:
         try:
+            self._spin.stop()
             self.executor.shutdown(timeout_sec=1.0)
             self.node.destroy_node()
         finally:
             if self.context.ok():
                 self._rclpy.shutdown(context=self.context)
-            self._spin.join(timeout=2.0)

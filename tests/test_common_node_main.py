@@ -121,7 +121,7 @@ def test_ctrl_c_while_messages_pour_in_exits_0(graph, attempt):
     as a RuntimeError and exit 1)."""
     from sensor_msgs.msg import JointState
 
-    publisher = graph.node.create_publisher(JointState, "/flood", 100)
+    publisher = graph.publisher(JointState, "/flood", 100)
     names = [f"joint_{i}" for i in range(200)]
     msg = JointState(name=names, position=[0.1] * 200, velocity=[0.2] * 200)
     probe = graph.start(sys.executable, "-c", FLOODED, ros=False)

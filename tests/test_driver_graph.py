@@ -30,8 +30,8 @@ REV_LIMIT, STROKE = 1.5708, 0.05
 class Commander:
     """Publishes joint_commands at 50 Hz from a thread; target None pauses."""
 
-    def __init__(self, node):
-        self.pub = node.create_publisher(JointState, "/snake/joint_commands", 10)
+    def __init__(self, graph):
+        self.pub = graph.publisher(JointState, "/snake/joint_commands", 10)
         self.target = None
         self.sent = 0
         self._stop = threading.Event()
@@ -79,7 +79,7 @@ class Rig:
         params.update(driver_params or {})
         self.driver = graph.start("bus_driver", params=params)
         graph.wait_for_service(f"{NODE}/change_state", ChangeState, timeout=20)
-        self.commander = Commander(graph.node)
+        self.commander = Commander(graph)
 
     def transition(self, transition_id: int) -> bool:
         request = ChangeState.Request()

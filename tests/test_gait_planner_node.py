@@ -8,7 +8,6 @@ from harness import wait_until
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
-from rclpy.action import ActionClient
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 from snake_gait.params import resolve_gait
@@ -67,7 +66,8 @@ class Goal:
     """An action client goal, waited on with conditions."""
 
     def __init__(self, graph, cycles, pattern=""):
-        self.client = ActionClient(graph.node, Locomote, "/snake/locomote")
+        self.graph = graph
+        self.client = graph.action_client(Locomote, "/snake/locomote")
         assert self.client.wait_for_server(timeout_sec=10.0), "no locomote action server"
         self.feedback = []
         future = self.client.send_goal_async(
@@ -84,7 +84,7 @@ class Goal:
         return self.result_future.result()
 
     def destroy(self):
-        self.client.destroy()
+        self.graph.destroy(self.client)
 
 
 def test_stream_runs_at_the_configured_rate_in_its_namespace(graph):
@@ -186,10 +186,8 @@ def test_closed_loop_completes_when_the_joints_follow(graph):
     # Stand-in robot: joint_states echo the commands (an ideal actuator); the real
     # robot stand-in is kinematic_sim, tested with its own package.
     start(graph, **dict(FAST, **{"gait.closed_loop": True, "gait.phase_timeout_s": 5.0}))
-    echo = graph.node.create_publisher(JointState, "/snake/joint_states", 10)
-    sub = graph.node.create_subscription(
-        JointState, "/snake/joint_commands", lambda m: echo.publish(m), 10
-    )
+    echo = graph.publisher(JointState, "/snake/joint_states", 10)
+    sub = graph.subscription(JointState, "/snake/joint_commands", lambda m: echo.publish(m), 10)
     try:
         goal = Goal(graph, cycles=1)
         result = goal.result(timeout=30.0).result
@@ -197,8 +195,8 @@ def test_closed_loop_completes_when_the_joints_follow(graph):
         assert result.cycles_completed == 1
         goal.destroy()
     finally:
-        graph.node.destroy_subscription(sub)
-        graph.node.destroy_publisher(echo)
+        graph.destroy(sub)
+        graph.destroy(echo)
 
 
 def test_bad_parameter_values_are_refused_with_a_message(graph):
@@ -269,7 +267,7 @@ def test_runs_on_sim_time_faster_than_real_time(graph):
 
     from rosgraph_msgs.msg import Clock
 
-    clock = graph.node.create_publisher(Clock, "/clock", 10)
+    clock = graph.publisher(Clock, "/clock", 10)
     sim = {"t": 1000.0, "run": True}
 
     def tick():
@@ -314,7 +312,7 @@ def test_runs_on_sim_time_faster_than_real_time(graph):
     finally:
         sim["run"] = False
         thread.join(timeout=2.0)
-        graph.node.destroy_publisher(clock)
+        graph.destroy(clock)
 
 
 def test_closed_loop_switched_off_during_a_goal_takes_effect_at_once(graph):

@@ -77,7 +77,7 @@ def raw_recorder(graph, topics: dict[str, type], qos=RELIABLE) -> dict[str, list
     got: dict[str, list[bytes]] = {t: [] for t in topics}
     for topic, msg_type in topics.items():
         graph._subscriptions.append(
-            graph.node.create_subscription(
+            graph.subscription(
                 msg_type, topic, lambda data, t=topic: got[t].append(data), qos, raw=True
             )
         )
@@ -154,7 +154,7 @@ def test_round_trip_of_every_type_gives_the_same_bytes_in_order(graph, tmp_path)
     messages = {"/" + k: v for k, v in {**sample_messages(), **standard_messages()}.items()}
     types = {t: type(m) for t, m in messages.items()}
     count = 4
-    publishers = {t: graph.node.create_publisher(types[t], t, RELIABLE) for t in messages}
+    publishers = {t: graph.publisher(types[t], t, RELIABLE) for t in messages}
     reference = raw_recorder(graph, types)
     bag = tmp_path / "roundtrip"
     recorder = start_recorder(graph, bag, sorted(messages), **{"recorder.compression": "lz4"})
@@ -198,7 +198,7 @@ def test_kill_9_loses_at_most_the_flush_interval_and_recover_restores_the_rest(g
     flush = 0.5
     rate_hz = 200.0
     bag = tmp_path / "killed"
-    pub = graph.node.create_publisher(JointState, "/snake/joint_states", RELIABLE)
+    pub = graph.publisher(JointState, "/snake/joint_states", RELIABLE)
     recorder = start_recorder(
         graph, bag, ["/snake/joint_states"], **{"recorder.flush_interval_s": flush}
     )
@@ -230,7 +230,7 @@ def test_services_pause_resume_split_stop_start(graph, tmp_path):
     bag = tmp_path / "svc"
     recorder = start_recorder(graph, bag, [], **{"recorder.regex": "/svc/.*"})
     # The topic appears after the recorder started: found by discovery.
-    pub = graph.node.create_publisher(JointState, "/svc/joint_states", RELIABLE)
+    pub = graph.publisher(JointState, "/svc/joint_states", RELIABLE)
     wait_subscribed(recorder, ["/svc/joint_states"])
     wait_until(lambda: pub.get_subscription_count() >= 1, 10, "the recorder's subscription")
 
@@ -276,9 +276,9 @@ def test_services_pause_resume_split_stop_start(graph, tmp_path):
 
 
 def test_qos_is_adapted_to_publishers_and_offered_again_by_the_player(graph, tmp_path):
-    latched = graph.node.create_publisher(Range, "/q/latched", LATCHED)
+    latched = graph.publisher(Range, "/q/latched", LATCHED)
     latched.publish(Range(range=0.5))  # before the recorder exists: only transient local gets it
-    lossy = graph.node.create_publisher(JointState, "/q/lossy", BEST_EFFORT)
+    lossy = graph.publisher(JointState, "/q/lossy", BEST_EFFORT)
     bag = tmp_path / "qos"
     recorder = start_recorder(graph, bag, ["/q/latched", "/q/lossy"])
     wait_subscribed(recorder, ["/q/latched", "/q/lossy"])
@@ -343,9 +343,7 @@ def test_player_rate_offset_filter_remap_and_clock(graph, tmp_path):
         got.append(data)
         stamps.append(info["received_timestamp"])
 
-    graph._subscriptions.append(
-        graph.node.create_subscription(JointState, "/q/a", on_a, RELIABLE, raw=True)
-    )
+    graph._subscriptions.append(graph.subscription(JointState, "/q/a", on_a, RELIABLE, raw=True))
     others = raw_recorder(graph, {"/p/a": JointState, "/p/b": JointState})
     clocks = graph.subscribe("/clock", Clock)
     rate = 4.0
@@ -397,7 +395,7 @@ def test_player_step_resume_and_loop(graph, tmp_path):
 
 def test_sigterm_finishes_the_bag(graph, tmp_path):
     bag = tmp_path / "term"
-    pub = graph.node.create_publisher(JointState, "/snake/joint_states", RELIABLE)
+    pub = graph.publisher(JointState, "/snake/joint_states", RELIABLE)
     recorder = start_recorder(  # a relative topic name: in the node's namespace /snake
         graph, bag, ["joint_states"], **{"recorder.custom_data": ["operator=ana", "run=7"]}
     )
@@ -439,7 +437,7 @@ def test_bad_output_and_bad_parameters_exit_with_a_clear_error(graph, tmp_path):
 @pytest.mark.parametrize("compression", ["none", "zstd"])
 def test_split_bags_of_the_recorder_are_read_by_rosbags(graph, tmp_path, compression):
     bag = tmp_path / "split"
-    pub = graph.node.create_publisher(JointState, "/snake/joint_states", RELIABLE)
+    pub = graph.publisher(JointState, "/snake/joint_states", RELIABLE)
     recorder = start_recorder(
         graph, bag, ["/snake/joint_states"],
         **{"recorder.compression": compression, "recorder.max_bag_size": 4096,
@@ -469,7 +467,7 @@ FULL_DISK = (
 def test_a_full_disk_while_recording_is_reported_and_earlier_files_stay_readable(graph, tmp_path):
     # The file size limit of the process stands in for a full disk (same failing write()).
     bag = tmp_path / "full"
-    pub = graph.node.create_publisher(JointState, "/snake/joint_states", RELIABLE)
+    pub = graph.publisher(JointState, "/snake/joint_states", RELIABLE)
     args = ["--ros-args", "-p", f"recorder.output:={bag}",
             "-p", "recorder.topics:=[/snake/joint_states]", "-p", "recorder.compression:=none",
             "-p", "recorder.diagnostics_period_s:=0.2", "-p", "recorder.flush_interval_s:=0.1"]  # fmt: skip
@@ -502,7 +500,7 @@ def test_messages_the_recorder_misses_are_counted_as_lost(graph, tmp_path):
     # A subscription history of 1 cannot hold a burst: samples are overwritten before the
     # callback takes them. The publisher's sequence numbers show how many.
     bag = tmp_path / "lossy"
-    pub = graph.node.create_publisher(JointState, "/snake/joint_states", RELIABLE)
+    pub = graph.publisher(JointState, "/snake/joint_states", RELIABLE)
     recorder = start_recorder(graph, bag, ["/snake/joint_states"], **{"recorder.queue_depth": 1})
     wait_subscribed(recorder, ["/snake/joint_states"])
     wait_until(lambda: pub.get_subscription_count() >= 1, 10, "the recorder's subscription")
@@ -527,7 +525,7 @@ def test_messages_the_recorder_misses_are_counted_as_lost(graph, tmp_path):
 
 def test_with_sim_time_log_time_is_the_graph_clock(graph, tmp_path):
     bag = tmp_path / "sim"
-    clock_pub = graph.node.create_publisher(Clock, "/clock", 10)
+    clock_pub = graph.publisher(Clock, "/clock", 10)
     sim_start = 1_000_000_000_000  # 1000 s of sim time, far from the wall clock
 
     def tick(i):
@@ -537,7 +535,7 @@ def test_with_sim_time_log_time_is_the_graph_clock(graph, tmp_path):
 
     recorder = start_recorder(graph, bag, ["/snake/joint_states"], use_sim_time=True)
     # The topic appears later and there is no /clock yet: discovery runs on the wall clock.
-    pub = graph.node.create_publisher(JointState, "/snake/joint_states", RELIABLE)
+    pub = graph.publisher(JointState, "/snake/joint_states", RELIABLE)
     wait_subscribed(recorder, ["/snake/joint_states"])
     wait_until(lambda: pub.get_subscription_count() >= 1, 10, "the recorder's subscription")
     for i in range(5):  # before any /clock: sim time is still 0

@@ -7,7 +7,6 @@ import threading
 
 import pytest
 from harness import wait_until
-from rclpy.action import ActionClient
 from rosgraph_msgs.msg import Clock
 
 from snake_msgs.action import Locomote
@@ -55,7 +54,7 @@ def test_locomote_goal_moves_the_simulated_robot_by_eq1(graph):
         with lock:
             bodies.append(msg)
 
-    graph.node.create_subscription(BodyState, f"{NS}/body_state", on_body, 1000)
+    graph.subscription(BodyState, f"{NS}/body_state", on_body, 1000)
     clock = graph.subscribe("/clock", Clock)
     gait = graph.subscribe(f"{NS}/gait_state", GaitState, qos=1000)
     graph.start("kinematic_sim", params=params).wait_for_output("ready", timeout=30)
@@ -63,7 +62,7 @@ def test_locomote_goal_moves_the_simulated_robot_by_eq1(graph):
     # the previous one done, so the sim's measured joints pace the gait.
     graph.start("gait_planner", params=params)
     wait_until(lambda: len(clock) > 20, 30, "the sim clock to run")
-    client = ActionClient(graph.node, Locomote, f"{NS}/locomote")
+    client = graph.action_client(Locomote, f"{NS}/locomote")
     assert client.wait_for_server(timeout_sec=20)
     goal = client.send_goal_async(Locomote.Goal(pattern="concertina", cycles=2))
     wait_until(goal.done, 20, "the goal to be accepted")

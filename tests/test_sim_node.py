@@ -71,7 +71,7 @@ def test_publishes_every_topic_of_the_robot(graph):
 
 def test_a_linear_command_moves_the_head_and_range_follows(graph):
     start(graph, **{"sim.obstacle_x": 0.5, "sim.range_noise": 0.0})
-    pub = graph.node.create_publisher(JointState, f"{NS}/joint_commands", 10)
+    pub = graph.publisher(JointState, f"{NS}/joint_commands", 10)
     graph.wait_for_topic(f"{NS}/joint_commands")
     wait_until(lambda: graph.node.count_subscribers(f"{NS}/joint_commands") > 0, 10, "sub")
     pub.publish(command(pose(0.03)))
@@ -99,7 +99,7 @@ def test_a_linear_command_moves_the_head_and_range_follows(graph):
 )
 def test_bad_commands_are_rejected_counted_and_change_nothing(graph, bad, kind):
     proc = start(graph)
-    pub = graph.node.create_publisher(JointState, f"{NS}/joint_commands", 10)
+    pub = graph.publisher(JointState, f"{NS}/joint_commands", 10)
     wait_until(lambda: graph.node.count_subscribers(f"{NS}/joint_commands") > 0, 10, "sub")
     pub.publish(command(pose(0.01)))
     graph.wait_for_message(
@@ -136,7 +136,7 @@ def set_params(graph, values):
 
 def test_reset_restores_the_start_pose_and_applies_pipe_and_surface(graph):
     start(graph)
-    pub = graph.node.create_publisher(JointState, f"{NS}/joint_commands", 10)
+    pub = graph.publisher(JointState, f"{NS}/joint_commands", 10)
     wait_until(lambda: graph.node.count_subscribers(f"{NS}/joint_commands") > 0, 10, "sub")
     pub.publish(command(pose(0.01)))
     graph.wait_for_message(f"{NS}/body_state", BodyState, lambda m: m.head_x > 0.0099)
@@ -158,7 +158,7 @@ def test_reset_restores_the_start_pose_and_applies_pipe_and_surface(graph):
 def lockstep_run(graph, ramp_s=2.0, total_s=2.5, label="sim"):
     """Fast mode: command lin_1 along a ramp, one command per /clock tick stamped with
     it (the commander the step lock waits for); return body_state head_x per stamp."""
-    pub = graph.node.create_publisher(JointState, f"{NS}/joint_commands", 10)
+    pub = graph.publisher(JointState, f"{NS}/joint_commands", 10)
     heads: dict[int, float] = {}
     lock = threading.Lock()
 
@@ -171,15 +171,15 @@ def lockstep_run(graph, ramp_s=2.0, total_s=2.5, label="sim"):
             heads[msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec] = msg.head_x
 
     subs = [
-        graph.node.create_subscription(Clock, "/clock", on_clock, 10),
-        graph.node.create_subscription(BodyState, f"{NS}/body_state", on_body, 100),
+        graph.subscription(Clock, "/clock", on_clock, 10),
+        graph.subscription(BodyState, f"{NS}/body_state", on_body, 100),
     ]
     # The sim's time stands still until a joint_commands publisher exists (ours).
     graph.start("kinematic_sim", params={"use_sim_time": True}, name=label)
     wait_until(lambda: len(heads) and max(heads) >= total_s * 1e9, 60, "the run to finish")
     for s in subs:
-        graph.node.destroy_subscription(s)
-    graph.node.destroy_publisher(pub)
+        graph.destroy(s)
+    graph.destroy(pub)
     graph.processes[-1].stop()
     with lock:
         return dict(heads)
@@ -210,7 +210,7 @@ def test_fast_mode_time_waits_for_the_commanders_first_command(graph):
     """A commander that exists but has not commanded holds sim time at one command
     period (where a commander on a sim-time timer first fires), however long it takes;
     its first command then applies from the step it is stamped for."""
-    pub = graph.node.create_publisher(JointState, f"{NS}/joint_commands", 10)
+    pub = graph.publisher(JointState, f"{NS}/joint_commands", 10)
     clocks = graph.subscribe("/clock", Clock, qos=100)
     heads = graph.subscribe(f"{NS}/body_state", BodyState, qos=100)
     commanding = threading.Event()
@@ -219,7 +219,7 @@ def test_fast_mode_time_waits_for_the_commanders_first_command(graph):
         if commanding.is_set():
             pub.publish(command(pose(0.01), stamp=msg.clock))
 
-    graph.node.create_subscription(Clock, "/clock", on_clock, 10)
+    graph.subscription(Clock, "/clock", on_clock, 10)
     graph.start("kinematic_sim", params={"use_sim_time": True})
     wait_until(lambda: any(seconds(c.clock) > 0 for c in list(clocks)), 30, "a first step")
     held = len(clocks)
@@ -235,7 +235,7 @@ def test_fast_mode_time_waits_for_the_commanders_first_command(graph):
 
 
 def test_fast_mode_runs_on_when_a_commander_never_commands(graph):
-    graph.node.create_publisher(JointState, f"{NS}/joint_commands", 10)
+    graph.publisher(JointState, f"{NS}/joint_commands", 10)
     clocks = graph.subscribe("/clock", Clock, qos=100)
     proc = graph.start(
         "kinematic_sim", params={"use_sim_time": True, "sim.first_command_timeout": 1.0}

@@ -8,7 +8,6 @@ Ctrl-C reaches the runner's try/finally, not rclpy's shutdown.
 
 from __future__ import annotations
 
-import contextlib
 import threading
 import time
 from collections.abc import Callable, Iterable
@@ -17,12 +16,13 @@ import rclpy
 from action_msgs.msg import GoalStatus
 from rclpy.action import ActionClient
 from rclpy.context import Context
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from snake_common.spin_thread import SpinThread
 
 from snake_analysis.processes import ProcessError
 from snake_msgs.action import Locomote
@@ -59,12 +59,9 @@ class ExperimentClient:
         self.commands = None  # created by run_profile only: the sim locks to commanders
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        with contextlib.suppress(ExternalShutdownException, rclpy.executors.ShutdownException):
-            self.executor.spin()
+        # Entities made or dropped later (the command publisher, the /clock
+        # subscription) change only while this thread is paused.
+        self._spin = SpinThread(self.executor, self.context, name="experiment-spin").start()
 
     def _on_gait(self, msg: GaitState) -> None:
         with self._gait_lock:
@@ -154,7 +151,8 @@ class ExperimentClient:
         """The runner's own joint_commands publisher (only when it is the commander)."""
         if self.commands is None:
             qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-            self.commands = self.node.create_publisher(JointState, "joint_commands", qos)
+            with self._spin.paused():
+                self.commands = self.node.create_publisher(JointState, "joint_commands", qos)
         return self.commands
 
     def run_profile(
@@ -196,7 +194,8 @@ class ExperimentClient:
             if s > duration:
                 done.set()
 
-        sub = self.node.create_subscription(Clock, "/clock", on_clock, qos_profile_sensor_data)
+        with self._spin.paused():
+            sub = self.node.create_subscription(Clock, "/clock", on_clock, qos_profile_sensor_data)
         try:
             deadline = time.monotonic() + timeout
             while not done.is_set():
@@ -208,13 +207,14 @@ class ExperimentClient:
                     raise ProcessError(f"timed out after {timeout:.0f} s driving {joint}")
                 time.sleep(0.02)
         finally:
-            self.node.destroy_subscription(sub)
+            with self._spin.paused():
+                self.node.destroy_subscription(sub)
 
     def close(self) -> None:
         try:
+            self._spin.stop()
             self.executor.shutdown(timeout_sec=1.0)
             self.node.destroy_node()
         finally:
             if self.context.ok():
                 rclpy.shutdown(context=self.context)
-            self._thread.join(timeout=2.0)

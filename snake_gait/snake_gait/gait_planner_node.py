@@ -187,10 +187,15 @@ class GaitPlannerNode(Node):
             self._start_timer()
 
     def _start_timer(self) -> None:
-        if self._timer is not None:
-            self.destroy_timer(self._timer)
         period = 1.0 / float(self._values["gait.rate_hz"])
-        self._timer = self.create_timer(period, self._tick, callback_group=self._tick_group)
+        if self._timer is None:
+            self._timer = self.create_timer(period, self._tick, callback_group=self._tick_group)
+            return
+        # Retimed, not replaced: this runs in a parameter callback on one executor
+        # thread while another may be waiting on the timer, and destroying an entity
+        # under a concurrent wait is not safe in rclpy (ros2/rclpy#255).
+        self._timer.timer_period_ns = round(period * 1e9)
+        self._timer.reset()
 
     def _sequencing(self) -> Sequencing:
         v = self._values
