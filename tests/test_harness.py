@@ -84,3 +84,18 @@ def test_stop_sends_sigint_and_reads_the_exit_code(graph):
 def test_wait_until_times_out_with_the_reason():
     with pytest.raises(HarnessError, match="the moon"):
         wait_until(lambda: False, 0.05, "the moon")
+
+
+def test_tests_change_the_probe_nodes_entities_only_through_the_pausing_helpers():
+    """graph.node is spun in another thread: a direct create_/destroy_ races its wait."""
+    import re
+
+    direct = re.compile(r"graph\.node\.(create_|destroy_)|ActionClient\(graph\.node")
+    here = Path(__file__).parent
+    offenders = [
+        f"{path.name}:{n}"
+        for path in sorted([*here.glob("*.py"), *here.parent.glob("benchmarks/bench_gait.py")])
+        for n, line in enumerate(path.read_text().splitlines(), 1)
+        if direct.search(line)
+    ]
+    assert offenders == []
