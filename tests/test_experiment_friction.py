@@ -36,3 +36,7 @@ def test_friction_experiment_recovers_the_sims_law(tmp_path, model, params):
         assert abs(best["params"][name] - true) <= max(4 * (se or 0.0), 0.01 * true), name
     assert s["asymmetry"]["symmetric_within_2_sigma"] is True
     assert "friction_fits.png" in s["figures"]
+    # The runner was the only commander and gives the sim up when its profile ends:
+    # the sim never waited out sim.lock_timeout for commands that had stopped.
+    sim_log = (out / "logs" / "bag" / "kinematic_sim.log").read_text()
+    assert "sim.lock_timeout" not in sim_log

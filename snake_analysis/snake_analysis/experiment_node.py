@@ -172,7 +172,7 @@ class ExperimentClient:
         before it steps (lockstep).
         """
         index = joint_names.index(joint)
-        self.command_publisher()
+        commands = self.command_publisher()
         state = {"t0": None}
         done = threading.Event()
 
@@ -190,7 +190,7 @@ class ExperimentClient:
             )
             cmd = JointState(name=list(joint_names), position=pos, velocity=vel)
             cmd.header.stamp = msg.clock
-            self.commands.publish(cmd)
+            commands.publish(cmd)
             if s > duration:
                 done.set()
 
@@ -207,8 +207,12 @@ class ExperimentClient:
                     raise ProcessError(f"timed out after {timeout:.0f} s driving {joint}")
                 time.sleep(0.02)
         finally:
+            # Without a joint_commands publisher the fast-mode sim steps freely again,
+            # instead of waiting sim.lock_timeout per step for commands that stopped.
             with self._spin.paused():
                 self.node.destroy_subscription(sub)
+                self.node.destroy_publisher(self.commands)
+                self.commands = None
 
     def close(self) -> None:
         try:
