@@ -88,15 +88,18 @@ def goal_cpu(rate_hz: float = 500.0, cycles: int = 5) -> list[dict]:
         client = graph.action_client(Locomote, "/snake/locomote")
         if not client.wait_for_server(timeout_sec=30.0):
             raise RuntimeError("no locomote action server")
-        sent = client.send_goal_async(Locomote.Goal(cycles=cycles))
+        # rclpy#1123 (see tests/test_gait_planner_node.py)
+        with graph.paused():
+            sent = client.send_goal_async(Locomote.Goal(cycles=cycles))
         wait_until(sent.done, 10.0, "the goal to be accepted")
         wall0, cpu0 = time.monotonic(), _cpu_seconds(proc.pid)
-        result = sent.result().get_result_async()
+        with graph.paused():
+            result = sent.result().get_result_async()
         wait_until(result.done, 60.0, "the locomote result")
         wall, cpu = time.monotonic() - wall0, _cpu_seconds(proc.pid) - cpu0
         if not result.result().result.success:
             raise RuntimeError(f"locomote failed: {result.result().result.message}")
-        client.destroy()
+        graph.destroy(client)
     finally:
         _close(graph)
     per_cycle, cycle_s = cpu / cycles, wall / cycles

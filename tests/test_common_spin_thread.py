@@ -2,15 +2,21 @@
 
 from __future__ import annotations
 
+import sys
 import threading
+from pathlib import Path
 
 import pytest
 import rclpy
-from harness import wait_until
+from harness import HarnessError, wait_until
 from rclpy.executors import SingleThreadedExecutor
 from snake_common.spin_thread import SpinThread
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
+
+from snake_msgs.action import Locomote
+
+GOALS = 400  # enough that the unpaused race (about 1 in 100 here) shows
 
 
 @pytest.fixture
@@ -112,3 +118,36 @@ def test_stop_ends_the_thread_and_callbacks(spun):
     count = len(ticks)
     with spin.paused():  # a stopped thread is never spinning: no wait
         assert len(ticks) == count
+
+
+INSTANT_SERVER = str(Path(__file__).parent / "tools" / "instant_action_server.py")
+
+
+@pytest.mark.integration
+def test_goal_answers_from_another_process_are_never_dropped(graph):
+    """rclpy 7.1's ActionClient files a goal request only after sending it (rclpy#1123).
+
+    An answer the spin thread handles in between is dropped ("Ignoring unexpected
+    goal response") and the future never completes: a fresh-clone run of
+    snake-experiment hung that way. Sent inside paused(), every goal is answered.
+    A 1 us GIL switch interval makes the race likely: without the pause this test
+    failed 3 runs of 3 (one or more of its 400 goals never answered).
+    """
+    graph.start(sys.executable, INSTANT_SERVER, ros=False).wait_for_output("serving", 20)
+    client = graph.action_client(Locomote, "/instant/locomote")
+    assert client.wait_for_server(timeout_sec=20)
+    before = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)
+    try:
+        lost = 0
+        for _ in range(GOALS):
+            with graph.paused():
+                future = client.send_goal_async(Locomote.Goal(cycles=1))
+            try:
+                wait_until(future.done, 5, "the goal's answer")
+            except HarnessError:
+                lost += 1
+    finally:
+        sys.setswitchinterval(before)
+        graph.destroy(client)
+    assert lost == 0

@@ -70,14 +70,23 @@ class Goal:
         self.client = graph.action_client(Locomote, "/snake/locomote")
         assert self.client.wait_for_server(timeout_sec=10.0), "no locomote action server"
         self.feedback = []
-        future = self.client.send_goal_async(
-            Locomote.Goal(pattern=pattern, cycles=cycles),
-            feedback_callback=lambda fb: self.feedback.append(fb.feedback),
-        )
+        # rclpy#1123: a response handled before send_goal_async has filed its
+        # request is dropped ("Ignoring unexpected goal response"); pausing the
+        # spin thread over each *_async call keeps it from overtaking.
+        with graph.paused():
+            future = self.client.send_goal_async(
+                Locomote.Goal(pattern=pattern, cycles=cycles),
+                feedback_callback=lambda fb: self.feedback.append(fb.feedback),
+            )
         wait_until(future.done, 10.0, "the goal to be answered")
         self.handle = future.result()
         assert self.handle.accepted
-        self.result_future = self.handle.get_result_async()
+        with graph.paused():
+            self.result_future = self.handle.get_result_async()
+
+    def cancel(self):
+        with self.graph.paused():
+            return self.handle.cancel_goal_async()
 
     def result(self, timeout=30.0):
         wait_until(self.result_future.done, timeout, "the locomote result")
@@ -146,7 +155,7 @@ def test_a_goal_can_be_canceled_and_the_robot_holds(graph):
     start(graph, **dict(FAST, **{"gait.closed_loop": False}))
     goal = Goal(graph, cycles=50)
     wait_until(lambda: any(fb.phase >= 2 for fb in goal.feedback), 20.0, "the push phase")
-    cancel = goal.handle.cancel_goal_async()
+    cancel = goal.cancel()
     wait_until(cancel.done, 10.0, "the cancel response")
     wrapped = goal.result(timeout=10.0)
     assert wrapped.status == 5  # action_msgs/GoalStatus.STATUS_CANCELED
@@ -228,7 +237,7 @@ def test_geometry_cannot_change_during_motion_but_timing_can(graph):
     assert "cannot change while a locomote goal runs" in refused.reason
     accepted = set_parameter(graph, "gait.speed_scale", 0.5)
     assert accepted.successful, accepted.reason
-    cancel = goal.handle.cancel_goal_async()
+    cancel = goal.cancel()
     wait_until(cancel.done, 10.0, "the cancel response")
     goal.result(timeout=10.0)
     goal.destroy()

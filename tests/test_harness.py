@@ -99,3 +99,21 @@ def test_tests_change_the_probe_nodes_entities_only_through_the_pausing_helpers(
         if direct.search(line)
     ]
     assert offenders == []
+
+
+def test_action_requests_from_tests_are_sent_with_the_spin_thread_paused():
+    """rclpy#1123: a goal, result or cancel answer handled before the request is filed
+    is dropped, and its future never completes (a fresh-clone run hung that way)."""
+    import re
+
+    request = re.compile(r"\.(send_goal|get_result|cancel_goal)_async\(")
+    here = Path(__file__).parent
+    files = [*here.glob("*.py"), here.parent / "benchmarks" / "bench_gait.py",
+             here.parent / "snake_analysis" / "snake_analysis" / "experiment_node.py"]  # fmt: skip
+    offenders = []
+    for path in files:
+        lines = path.read_text().splitlines()
+        for n, line in enumerate(lines):
+            if request.search(line) and not lines[n - 1].rstrip().endswith("paused():"):
+                offenders.append(f"{path.name}:{n + 1}")
+    assert offenders == []

@@ -64,11 +64,14 @@ def test_locomote_goal_moves_the_simulated_robot_by_eq1(graph):
     wait_until(lambda: len(clock) > 20, 30, "the sim clock to run")
     client = graph.action_client(Locomote, f"{NS}/locomote")
     assert client.wait_for_server(timeout_sec=20)
-    goal = client.send_goal_async(Locomote.Goal(pattern="concertina", cycles=2))
+    # rclpy#1123: the answer must not overtake the request's bookkeeping.
+    with graph.paused():
+        goal = client.send_goal_async(Locomote.Goal(pattern="concertina", cycles=2))
     wait_until(goal.done, 20, "the goal to be accepted")
     handle = goal.result()
     assert handle.accepted
-    result = handle.get_result_async()
+    with graph.paused():
+        result = handle.get_result_async()
     wait_until(result.done, 240, "the locomote goal to finish")
     outcome = result.result().result
     assert outcome.success, outcome.message

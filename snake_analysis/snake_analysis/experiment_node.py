@@ -109,17 +109,22 @@ class ExperimentClient:
             if on_feedback is not None:
                 on_feedback(msg.feedback)
 
-        send = self.action.send_goal_async(goal, feedback_callback=feedback)
+        # rclpy 7.1 files a request only after sending it (ros2/rclpy#1123): an answer
+        # the spin thread handles in between is dropped and the future never completes.
+        with self._spin.paused():
+            send = self.action.send_goal_async(goal, feedback_callback=feedback)
         handle = self._wait(send, 30.0, "the goal to be accepted", abort, check)
         if not handle.accepted:
             raise GoalFailed("gait_planner rejected the locomote goal")
-        result_future = handle.get_result_async()
+        with self._spin.paused():
+            result_future = handle.get_result_async()
         try:
             result = self._wait(
                 result_future, timeout, f"{cycles} gait cycles", abort, check, stop_when
             )
         except BaseException as exc:
-            handle.cancel_goal_async()
+            with self._spin.paused():
+                handle.cancel_goal_async()
             deadline = time.monotonic() + 5.0
             while not result_future.done() and time.monotonic() < deadline:
                 time.sleep(0.02)

@@ -7,6 +7,11 @@ executor's wait set holds it crashed a test run with a segmentation fault in
 therefore goes through `paused()`, which returns once no spin_once is running
 and keeps the next one from starting until the block ends.
 
+The same pause covers rclpy 7.1's ActionClient requests (send_goal_async,
+get_result_async, cancel_goal_async): each files its request only after sending
+it (ros2/rclpy#1123), so an answer the spin thread handles in between is
+dropped and the future never completes.
+
 Each spin is `spin_once_until_future_complete` on a future of its own, which
 paused() completes: that ends a spin blocked in wait at once. `Executor.wake()`
 alone would not, it only makes the executor rebuild its wait set and wait on.
