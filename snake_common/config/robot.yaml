@@ -7,6 +7,7 @@
       module_count: 8  # N, number of modules
       module_length: 0.13  # L, module length [m]
       module_width: 0.08  # w, module width [m]
+      module_height: 0.047  # h, module height [m]
       module_mass: 0.271  # mass of one module [kg]
       linear_stroke: 0.05  # stroke of a linear joint [m]
       revolute_limit: 1.5708  # |q| limit of a revolute joint [rad]
@@ -15,6 +16,7 @@
       servo_torque: 0.939  # revolute servo stall torque at 6 V [N m]
       linear_force: 42.0  # linear actuator maximum force [N]
     supply_voltage: 8.0  # servo supply voltage [V]
+    linear_supply_voltage: 6.0  # linear actuator supply voltage (its own supply, rated 6 V) [V]
     pipe:
       shape: "rectangular"  # pipe cross-section
       diameter: 0.12  # d, pipe width (rectangular) or diameter (circular) [m]

@@ -89,6 +89,7 @@ ROBOT = (
     _p("robot.module_count", 8, "N, number of modules", min=3, max=64, integer=True),
     _p("robot.module_length", 0.13, "L, module length", "m", min=0.01, max=1.0),
     _p("robot.module_width", 0.08, "w, module width", "m", min=0.005, max=1.0),
+    _p("robot.module_height", 0.047, "h, module height", "m", min=0.001, max=1.0),
     _p("robot.module_mass", 0.271, "mass of one module", "kg", min=0.001, max=50.0),
     _p("robot.linear_stroke", 0.05, "stroke of a linear joint", "m", min=0.0, max=0.5),
     _p(
@@ -106,6 +107,14 @@ ROBOT = (
     ),
     _p("robot.linear_force", 42.0, "linear actuator maximum force", "N", min=0.0, max=10000.0),
     _p("supply_voltage", 8.0, "servo supply voltage", "V", min=0.0, max=24.0),
+    _p(
+        "linear_supply_voltage",
+        6.0,
+        "linear actuator supply voltage (its own supply, rated 6 V)",
+        "V",
+        min=0.0,
+        max=24.0,
+    ),
 )
 PIPE = (
     _p("pipe.shape", "rectangular", "pipe cross-section", choices=("rectangular", "circular")),

@@ -21,6 +21,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from snake_common.pipe_geometry import lateral_clearance
+
 from snake_gait.errors import GeometryError
 
 
@@ -112,6 +114,7 @@ class Geometry:
     middle_modules: int  # n
     linear_protrusion: float  # l, m
     pipe_shape: str = "rectangular"
+    module_height: float = 0.047  # h, m (the circular tube's side contact)
 
     @classmethod
     def from_params(cls, values: Mapping[str, Any]) -> Geometry:
@@ -136,6 +139,7 @@ class Geometry:
             middle_modules=n,
             linear_protrusion=float(values["gait.linear_protrusion"]),
             pipe_shape=str(values.get("pipe.shape", "rectangular")),
+            module_height=float(values.get("robot.module_height", 0.047)),
         )
 
     @property
@@ -143,8 +147,12 @@ class Geometry:
         return self.module_count - 1
 
     def effective_width(self) -> float:
-        """D = d - w (eq. 3)."""
-        return effective_width(self.pipe_width, self.module_width)
+        """D: the pipe's lateral clearance for the centrelines (d - w, eq. 3, in a
+        rectangular pipe; the chord at the side contact in a tube), from the one
+        function that the simulator and the analyses use as well."""
+        return lateral_clearance(
+            self.pipe_shape, self.pipe_width, self.module_width, self.module_height
+        )
 
     def tilt(self) -> float:
         """asin(D/L), the tilt of a middle module spanning the pipe."""
@@ -166,13 +174,20 @@ class Geometry:
             self.middle_modules,
         )
 
+    def _clearance_words(self, width: float) -> str:
+        if self.pipe_shape == "rectangular":
+            return f"D = d - w = {self.pipe_width:.6g} - {self.module_width:.6g} = {width:.6g} m"
+        return (
+            f"D = {width:.6g} m (w = {self.module_width:.6g} m, h = {self.module_height:.6g} m "
+            f"in a {self.pipe_shape} pipe of d = {self.pipe_width:.6g} m)"
+        )
+
     def check_fits_pipe(self) -> None:
         """The robot lies in the pipe and the protrusion is within the stroke."""
         width = self.effective_width()
         if width <= 0.0:
             raise GeometryError(
-                f"D = d - w = {self.pipe_width:.6g} - {self.module_width:.6g} = {width:.6g} m "
-                "<= 0: the modules do not fit into the pipe"
+                f"{self._clearance_words(width)} <= 0: the modules do not fit into the pipe"
             )
         if self.linear_protrusion > self.linear_stroke + 1e-12:
             raise GeometryError(
@@ -188,7 +203,7 @@ class Geometry:
         width = self.effective_width()
         if width >= self.module_length:
             raise GeometryError(
-                f"D = d - w = {width:.6g} m >= L = {self.module_length:.6g} m: a module "
+                f"{self._clearance_words(width)} >= L = {self.module_length:.6g} m: a module "
                 "cannot span the pipe, so the middle modules cannot tilt across it"
             )
         f, n, m = self.anchor_modules, self.middle_modules, self.module_count

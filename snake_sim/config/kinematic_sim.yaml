@@ -16,7 +16,6 @@
       range_max: 0.8  # head sensor maximum range [m]
       range_noise: 0.002  # head sensor noise (standard deviation) [m]
       seed: 0  # seed of the sensor noise
-      module_height: 0.047  # module height (circular pipe contact) [m]
       servo_band: 0.05  # servo position error at which it reaches its stall torque (proportional band) [rad]
       linear_rated_voltage: 6.0  # voltage the linear actuator's force/speed are rated at; 0 = not scaled with supply_voltage [V]
       friction_backward_scale: 1.0  # friction for motion towards -x relative to +x (1 = symmetric)

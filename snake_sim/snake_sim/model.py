@@ -65,7 +65,7 @@ class SimConfig:
                 v["pipe.diameter"],
                 v["pipe.slope_deg"],
                 v["robot.module_width"],
-                v["sim.module_height"],
+                v["robot.module_height"],
             ),
             friction=law_from_params(v, v["sim.friction_backward_scale"]),
             sensor=RangeSensor(

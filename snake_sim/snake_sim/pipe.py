@@ -29,9 +29,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from snake_common import pipe_geometry
 from snake_sim.errors import ConfigError
 
-SHAPES = ("rectangular", "circular")
+SHAPES = pipe_geometry.SHAPES
 
 
 @dataclass(frozen=True)
@@ -62,16 +63,15 @@ class Pipe:
     @property
     def support_height(self) -> float:
         """e0: height of the module's bottom above the pipe's lowest line."""
-        if self.shape == "rectangular":
-            return 0.0
-        r, half_w = self.radius, 0.5 * self.module_width
-        return r - math.sqrt(max(r * r - half_w * half_w, 0.0))
+        return pipe_geometry.support_height(self.shape, self.diameter, self.module_width)
 
     @property
     def contact_height(self) -> float:
         """Height of the lateral wall contact above the lowest line (at most the axis,
         where the tube is widest)."""
-        return min(self.support_height + 0.5 * self.module_height, self.radius)
+        return pipe_geometry.contact_height(
+            self.shape, self.diameter, self.module_width, self.module_height
+        )
 
     @property
     def fits(self) -> bool:
@@ -84,12 +84,9 @@ class Pipe:
     @property
     def clearance(self) -> float:
         """D: lateral range of the centreline (the link model's pipe width)."""
-        if self.shape == "rectangular":
-            return self.diameter - self.module_width
-        if self.module_width >= self.diameter:
-            return -1.0
-        h = self.contact_height
-        return 2.0 * math.sqrt(h * (self.diameter - h)) - self.module_width
+        return pipe_geometry.lateral_clearance(
+            self.shape, self.diameter, self.module_width, self.module_height
+        )
 
     @property
     def wall_incline(self) -> float:

@@ -62,9 +62,6 @@ SIM = (
     ),
     ParamSpec("sim.seed", 0, "seed of the sensor noise", min=0, max=2**31 - 1, integer=True),
     ParamSpec(
-        "sim.module_height", 0.047, "module height (circular pipe contact)", "m", min=0.001, max=1.0
-    ),
-    ParamSpec(
         "sim.servo_band",
         0.05,
         "servo position error at which it reaches its stall torque (proportional band)",
