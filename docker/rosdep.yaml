@@ -6,3 +6,10 @@ python3-mcap:
   debian:
     pip:
       packages: [mcap]
+python3-foxglove-sdk:
+  ubuntu:
+    pip:
+      packages: [foxglove-sdk]
+  debian:
+    pip:
+      packages: [foxglove-sdk]

@@ -24,6 +24,7 @@ NODE_EXECUTABLES = {
     "snake_sim": ["kinematic_sim"],
     "snake_driver": ["bus_driver", "bus_emulator"],
     "snake_record": ["recorder", "player"],
+    "snake_view": ["live_view"],
 }
 # Top-level Python imports -> the rosdep key that provides them.
 ROSDEP_OF_IMPORT = {
@@ -33,6 +34,7 @@ ROSDEP_OF_IMPORT = {
     "yaml": "python3-yaml",
     "serial": "python3-serial",
     "mcap": "python3-mcap",
+    "foxglove": "python3-foxglove-sdk",
     "zstandard": "python3-zstandard",
     "lz4": "python3-lz4",
     "rclpy": "rclpy",

@@ -1,0 +1,24 @@
+from setuptools import find_packages, setup
+
+PACKAGE = "snake_view"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
+        ("share/" + PACKAGE, ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="Snake stack maintainers",
+    maintainer_email="snake-stack@example.org",
+    description="Live view of the graph in Foxglove: a WebSocket server on the Foxglove SDK.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "live_view = snake_view.entry_points:live_view",
+        ]
+    },
+)

@@ -1,0 +1,1 @@
+"""Live view of the snake graph in Foxglove (docs/live_view.md)."""
