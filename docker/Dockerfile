@@ -10,7 +10,8 @@ WORKDIR /ws
 
 # Dependencies first, from the package manifests alone, so that a code change
 # does not invalidate this layer. Keys with no entry in rosdistro (the Python
-# mcap writer) come from our own rosdep source.
+# mcap writer, the Foxglove SDK) come from our own rosdep source; snake_view's
+# manifest also brings ros-jazzy-foxglove-bridge, the robot PC's live view.
 COPY docker/rosdep.yaml /etc/ros/rosdep/snake.yaml
 COPY snake_msgs/package.xml src/snake_msgs/package.xml
 COPY snake_common/package.xml src/snake_common/package.xml
@@ -19,6 +20,7 @@ COPY snake_sim/package.xml src/snake_sim/package.xml
 COPY snake_driver/package.xml src/snake_driver/package.xml
 COPY snake_record/package.xml src/snake_record/package.xml
 COPY snake_analysis/package.xml src/snake_analysis/package.xml
+COPY snake_view/package.xml src/snake_view/package.xml
 RUN echo "yaml file:///etc/ros/rosdep/snake.yaml" > /etc/ros/rosdep/sources.list.d/10-snake.list \
     && apt-get update \
     && rosdep update --rosdistro "${ROS_DISTRO}" \
@@ -32,6 +34,7 @@ COPY snake_sim src/snake_sim
 COPY snake_driver src/snake_driver
 COPY snake_record src/snake_record
 COPY snake_analysis src/snake_analysis
+COPY snake_view src/snake_view
 RUN . "/opt/ros/${ROS_DISTRO}/setup.sh" \
     && colcon build --install-base /opt/snake --cmake-args -DBUILD_TESTING=OFF \
     && rm -rf build log

@@ -1,6 +1,8 @@
 # One service per node. Profiles:
 #   docker compose --profile sim up      the simulator stands in for the robot
 #   docker compose --profile robot up    the real robot on the RS422 adapter
+#   add --profile view                   foxglove_bridge: Foxglove connects to ws://<robot-pc>:8765
+#   docker compose run --rm cli ros2 topic list   the ros2 command line, e.g. next to a laptop graph
 # Host networking so DDS discovery works with the rest of the lab's graph;
 # ROS_DOMAIN_ID comes from the caller's environment.
 x-node: &node
@@ -61,3 +63,29 @@ services:
     volumes:
       - ${SNAKE_BAG_DIR:-./bags}:/bags:ro
     command: ["ros2", "run", "snake_record", "player", "--ros-args", "-p", "player.bag:=/bags/latest"]
+
+  # The robot PC's live view: the standard bridge (docs/live_view.md). It listens
+  # on every interface so that a laptop can connect: keep the robot PC on a
+  # network you trust, or set FOXGLOVE_ADDRESS=127.0.0.1 and tunnel.
+  foxglove_bridge:
+    <<: *node
+    profiles: [view]
+    command: ["ros2", "run", "foxglove_bridge", "foxglove_bridge", "--ros-args",
+              "-p", "port:=${FOXGLOVE_PORT:-8765}", "-p", "address:=${FOXGLOVE_ADDRESS:-0.0.0.0}"]
+
+  # The real ros2 command line (the laptop's PyPI wheels carry none), with the
+  # stack's interfaces, on the caller's domain and discovery range; the laptop's
+  # default range is LOCALHOST, as ros2_ws/setup.sh sets it. UDP only: Fast DDS'
+  # shared memory does not reach across the container's user and /dev/shm.
+  #   docker compose -f docker/compose.yaml run --rm cli ros2 topic list
+  cli:
+    <<: *node
+    profiles: [cli]
+    restart: "no"
+    stdin_open: true
+    tty: true
+    environment:
+      ROS_DOMAIN_ID: ${ROS_DOMAIN_ID:-0}
+      ROS_AUTOMATIC_DISCOVERY_RANGE: ${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
+      FASTDDS_BUILTIN_TRANSPORTS: UDPv4
+    command: ["bash"]

@@ -303,6 +303,10 @@ def test_custom_rosdep_keys_cover_what_rosdistro_lacks():
     assert set(custom) <= used, "custom keys nobody uses"
 
 
+# compose services that run something other than one of our nodes
+OTHER_SERVICES = {"foxglove_bridge", "cli"}
+
+
 def test_compose_has_a_service_per_node_and_the_two_profiles():
     compose = yaml.safe_load((REPO / "docker" / "compose.yaml").read_text())
     services = compose["services"]
@@ -310,11 +314,13 @@ def test_compose_has_a_service_per_node_and_the_two_profiles():
         name for package in PYTHON_PACKAGES for name in console_scripts(package)
     }  # every command must name a real executable
     for name, service in services.items():
-        command = service["command"]
-        assert command[:2] == ["ros2", "run"], name
-        assert command[3] in declared, f"{name}: {command[3]} is not an executable"
         assert service["network_mode"] == "host", name
         assert service["environment"]["ROS_DOMAIN_ID"].startswith("${ROS_DOMAIN_ID"), name
+        command = service["command"]
+        if name in OTHER_SERVICES:
+            continue
+        assert command[:2] == ["ros2", "run"], name
+        assert command[3] in declared, f"{name}: {command[3]} is not an executable"
     nodes = {"gait_planner", "kinematic_sim", "bus_driver", "recorder", "player"}
     assert nodes <= set(services)
     assert "sim" in services["kinematic_sim"]["profiles"]
@@ -326,6 +332,35 @@ def test_compose_has_a_service_per_node_and_the_two_profiles():
     assert "/dev:/dev" in driver["volumes"], "replugged adapters must stay visible"
     assert "c 188:* rmw" in driver["device_cgroup_rules"]
     assert any(arg.startswith("driver.port:=${SNAKE_BUS_DEVICE") for arg in driver["command"])
+
+
+def test_compose_runs_the_ros2_cli_on_the_callers_graph():
+    """`docker compose -f docker/compose.yaml run --rm cli ros2 topic list` from a laptop shell
+    reaches the laptop's graph: host network, the caller's domain and discovery range (the
+    laptop default LOCALHOST, as ros2_ws/setup.sh), an image with ros2 and snake_msgs."""
+    compose = yaml.safe_load((REPO / "docker" / "compose.yaml").read_text())
+    cli = compose["services"]["cli"]
+    assert cli["network_mode"] == "host"
+    env = cli["environment"]
+    assert env["ROS_DOMAIN_ID"] == "${ROS_DOMAIN_ID:-0}"
+    assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+    assert cli["profiles"] == ["cli"], "no `up` starts it, `run` does"
+    assert cli["restart"] == "no"
+    # the stack's image: FROM ros:jazzy-ros-base (ros2cli) with snake_msgs built in, so that
+    # `ros2 topic echo /snake/gait_state` and `ros2 action send_goal /snake/locomote` work
+    assert cli["image"] == compose["services"]["gait_planner"]["image"]
+    entrypoint = (REPO / "docker" / "entrypoint.sh").read_text()
+    assert "/opt/ros/" in entrypoint and 'exec "$@"' in entrypoint
+
+
+def test_compose_runs_foxglove_bridge_on_the_robot_pc():
+    compose = yaml.safe_load((REPO / "docker" / "compose.yaml").read_text())
+    bridge = compose["services"]["foxglove_bridge"]
+    assert bridge["command"][:4] == ["ros2", "run", "foxglove_bridge", "foxglove_bridge"]
+    assert any(arg.startswith("port:=${FOXGLOVE_PORT:-8765}") for arg in bridge["command"])
+    assert bridge["profiles"] == ["view"]
+    # rosdep installs it in the image: some manifest the Dockerfile copies depends on it
+    assert any("foxglove_bridge" in dependencies(p) for p in PACKAGES)
 
 
 def test_ci_runs_make_test_and_nothing_else():
