@@ -59,7 +59,7 @@ SPECS = [
         unit="s", min=0.01, max=60.0,
     ),
     ParamSpec(
-        "live_view.queue_depth", 100, "history depth of each subscription",
+        "live_view.queue_depth", 1000, "history depth of each subscription (as the recorder's)",
         min=1, max=100_000, integer=True,
     ),
     ParamSpec(

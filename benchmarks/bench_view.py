@@ -1,0 +1,172 @@
+"""snake_view benchmark: what forwarding to a Foxglove client costs, against a bare subscriber.
+
+A publisher in this process sends JointState messages (14 joints, the robot's) at rising rates;
+each rate is one trial for each of two receivers, one after the other, in the same run:
+- reference: a bare raw rclpy subscription in its own process (view_peers.py bare);
+- live view: a live_view process forwarding to one Foxglove WebSocket client in another
+  process (view_peers.py client), which counts what arrives.
+Figures: the highest tried rate with no message lost, for both, as a ratio; and the CPU time
+per message of the live_view process against the bare subscriber's, at the highest rate both
+kept up with (the forwarding overhead: raw take + the SDK's log and send). Medians of SWEEPS
+alternating sweeps: the machine is shared and its load varies.
+"""
+
+from __future__ import annotations
+
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from bench_record import Graph, joint_state
+from benchlib import cpu_seconds, row
+
+TOPIC = "/bench/joint_states"
+RATES = [500, 1000, 2000, 4000, 8000]
+TRIAL_S = 1.5
+SWEEPS = 3
+PEERS = Path(__file__).resolve().parent / "view_peers.py"
+
+
+class Peer:
+    """A view_peers.py process: ready once it listens, asked for its count over stdin."""
+
+    def __init__(self, *args: str):
+        self.proc = subprocess.Popen(
+            [sys.executable, str(PEERS), *args],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        line = self.proc.stdout.readline().strip()
+        if line != "ready":
+            raise RuntimeError(f"view_peers.py {args[0]} did not start: {line!r}")
+
+    def count(self) -> int:
+        self.proc.stdin.write("\n")
+        self.proc.stdin.flush()
+        return int(self.proc.stdout.readline())
+
+    def close(self) -> None:
+        self.proc.stdin.close()
+        self.proc.send_signal(signal.SIGINT)
+        try:
+            self.proc.wait(10)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+
+
+def trial(graph: Graph, pub, peer: Peer, rate: int, cpu_pid: int) -> tuple[bool, float, float]:
+    """(all arrived, achieved rate, CPU seconds of cpu_pid per message) for one rate."""
+    msg = joint_state()
+    count = int(rate * TRIAL_S)
+    before_count = peer.count()
+    before_cpu = cpu_seconds(cpu_pid)
+    started = time.perf_counter()
+    for i in range(count):
+        due = started + i / rate
+        while time.perf_counter() < due:
+            pass  # pacing the stream: a sleep is too coarse at these rates
+        pub.publish(msg)
+    achieved = count / (time.perf_counter() - started)
+    pub.wait_for_all_acked(graph.rclpy.duration.Duration(seconds=10))
+    deadline = time.monotonic() + 10
+    got = peer.count() - before_count
+    last_change, last = time.monotonic(), got
+    while got < count and time.monotonic() < deadline and time.monotonic() - last_change < 2:
+        time.sleep(0.05)  # waiting for the tail: the peer's count is the condition
+        got = peer.count() - before_count
+        if got != last:
+            last_change, last = time.monotonic(), got
+    cpu = cpu_seconds(cpu_pid) - before_cpu
+    return got >= count, achieved, cpu / max(got, 1)
+
+
+def sweep(graph: Graph, pub, peer: Peer, cpu_pid: int, subscribers: int):
+    """(highest lossless rate, CPU s/msg per lossless rate) over RATES."""
+    graph.spin_until(lambda: pub.get_subscription_count() >= subscribers, 30)
+    best, cpu = 0.0, {}
+    for rate in RATES:
+        ok, achieved, per_msg = trial(graph, pub, peer, rate, cpu_pid)
+        if not ok:
+            break
+        best, cpu[rate] = achieved, per_msg
+        if achieved < 0.9 * rate:
+            break  # this process cannot publish faster: the figure is a lower bound
+    return best, cpu
+
+
+def run() -> list[dict]:
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+
+    graph = Graph()
+    bare_rates, view_rates, cpu_ratios = [], [], []
+    try:
+        pub = graph.node.create_publisher(
+            JointState, TOPIC, QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        )
+        port = free_port()
+        view = graph.start("live_view", {
+            "live_view.port": port, "live_view.topics": [TOPIC],
+            "live_view.discovery_interval_s": 0.1,
+        })  # fmt: skip
+        # Bare and live view alternate, SWEEPS each; medians: the machine is shared.
+        for _ in range(SWEEPS):
+            for kind in ("bare", "client"):
+                peer = (
+                    Peer("bare", TOPIC)
+                    if kind == "bare"
+                    else Peer("client", f"ws://127.0.0.1:{port}", TOPIC)
+                )
+                try:
+                    pid = peer.proc.pid if kind == "bare" else view.pid
+                    rate, cpu = sweep(graph, pub, peer, pid, subscribers=1)
+                finally:
+                    peer.close()
+                # the next receiver alone: the bare one gone, the view's lazy subscription too
+                graph.spin_until(lambda: pub.get_subscription_count() == 0, 10)
+                (bare_rates if kind == "bare" else view_rates).append((rate, cpu))
+            (bare_rate, bare_cpu), (view_rate, view_cpu) = bare_rates[-1], view_rates[-1]
+            common = [r for r in RATES if r in bare_cpu and r in view_cpu]
+            if common:
+                cpu_ratios.append((view_cpu[max(common)], bare_cpu[max(common)]))
+    finally:
+        graph.close()
+    bare_rate = float(np.median([r for r, _ in bare_rates]))
+    view_rate = float(np.median([r for r, _ in view_rates]))
+    rates = ",".join(map(str, RATES))
+    ref = f"bare raw rclpy subscription, same run, median of {SWEEPS} alternating sweeps"
+    rows = [
+        row("view.forward", "zero-loss JointState rate, live_view -> 1 client", view_rate,
+            "msg/s", f"{ref} (rates tried: {rates})", view_rate / bare_rate if bare_rate else None),
+        row("view.forward", "zero-loss JointState rate, bare raw subscription", bare_rate,
+            "msg/s", f"rates tried: {rates}", None),
+    ]  # fmt: skip
+    if cpu_ratios:
+        view_us = 1e6 * float(np.median([v for v, _ in cpu_ratios]))
+        bare_us = 1e6 * float(np.median([b for _, b in cpu_ratios]))
+        rows.append(
+            row("view.forward", "CPU per forwarded message, live_view", view_us, "us",
+                f"{ref}: {bare_us:.1f} us per message, at the highest rate both kept up with",
+                float(np.median([v / b for v, b in cpu_ratios])))
+        )  # fmt: skip
+    return rows
+
+
+def free_port() -> int:
+    """A port nothing listens on now (graph.start keeps no log to read port 0's choice from)."""
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    for r in run():
+        print(r)
