@@ -22,6 +22,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState, Range
 from snake_record.schema import DefinitionSource
 from visualization_msgs.msg import MarkerArray
+from websockets.exceptions import InvalidStatus
+from websockets.sync.client import connect
 
 pytestmark = pytest.mark.integration
 RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
@@ -219,6 +221,10 @@ def test_bad_client_input_and_connection_churn_leave_it_serving(graph):
                 bad.send(garbage)
             except Exception:  # the server may hang up on a client that talks nonsense
                 break
+    # A client of the protocol's older name only (foxglove.websocket.v1) is refused at the
+    # handshake: the SDK speaks foxglove.sdk.v1 (docs/live_view.md, Clients).
+    with pytest.raises(InvalidStatus, match="400"):
+        connect(url, subprotocols=["foxglove.websocket.v1"], proxy=None, open_timeout=10)
     assert proc.running()
     cycles = 150
     for i in range(cycles):
