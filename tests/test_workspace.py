@@ -95,7 +95,7 @@ def sourced(command: str, shell: str = "bash", env: dict | None = None) -> str:
 
 def test_layout_has_every_package_of_the_design():
     expected = {"snake_msgs", "snake_common", "snake_gait", "snake_sim", "snake_driver"}
-    expected |= {"snake_record", "snake_analysis"}
+    expected |= {"snake_record", "snake_analysis", "snake_view"}
     assert expected <= set(PACKAGES)
     for folder in ("ros2_ws", "docker", "tests", "docs", "benchmarks", ".ci"):
         assert (REPO / folder).is_dir(), folder
