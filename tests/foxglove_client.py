@@ -31,6 +31,7 @@ class Received:
 @dataclass
 class ClientState:
     server_info: dict | None = None
+    sessions: list[str] = field(default_factory=list)  # sessionId of every serverInfo
     channels: dict[str, dict] = field(default_factory=dict)  # topic -> advertised channel
     withdrawn: list[str] = field(default_factory=list)  # topics unadvertised, in order
     statuses: list[dict] = field(default_factory=list)
@@ -118,6 +119,7 @@ class FoxgloveClient:
             op = message.get("op")
             if op == "serverInfo":
                 self.state.server_info = message
+                self.state.sessions.append(message.get("sessionId"))
             elif op == "advertise":
                 for channel in message["channels"]:
                     self.state.channels[channel["topic"]] = channel

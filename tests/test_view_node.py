@@ -142,6 +142,23 @@ def test_a_foxglove_client_sees_the_sims_topics_and_decodes_what_it_published(gr
     assert {r.log_time for r in got["/snake/joint_states"]} <= sim_times
 
 
+def test_a_new_simulation_starts_a_new_session_for_the_clients(graph):
+    sim = graph.start("kinematic_sim", params=SIM_FAST)
+    graph.wait_for_topic("/clock", timeout=30)
+    _proc, url, _port = start_view(graph)
+    with FoxgloveClient(url) as client:
+        wait_until(lambda: client.has_channel("/clock"), 20, "the /clock channel")
+        wait_until(lambda: client.state.times, 10, "server time")
+        first = list(client.state.sessions)
+        assert len(first) == 1
+        assert sim.stop() == 0
+        graph.start("kinematic_sim", params=SIM_FAST, name="kinematic_sim")
+        # Its clock starts again at 0, behind the time the clients have: a new session,
+        # so Foxglove drops the old time line instead of drawing both on one axis.
+        wait_until(lambda: len(client.state.sessions) > 1, 30, "a new serverInfo session")
+        assert client.state.sessions[-1] != first[0]
+
+
 def test_new_topics_appear_and_topics_without_publishers_go(graph):
     _proc, url, _port = start_view(graph)
     with FoxgloveClient(url) as client:
