@@ -87,17 +87,18 @@ def trial(graph: Graph, pub, peer: Peer, rate: int, cpu_pid: int) -> tuple[bool,
 
 
 def sweep(graph: Graph, pub, peer: Peer, cpu_pid: int, subscribers: int):
-    """(highest lossless rate, CPU s/msg per lossless rate) over RATES."""
+    """(highest lossless rate, CPU s/msg per lossless rate, what ended the sweep) over RATES."""
     graph.spin_until(lambda: pub.get_subscription_count() >= subscribers, 30)
     best, cpu = 0.0, {}
     for rate in RATES:
         ok, achieved, per_msg = trial(graph, pub, peer, rate, cpu_pid)
         if not ok:
-            break
+            return best, cpu, f"loss at {rate}"
         best, cpu[rate] = achieved, per_msg
         if achieved < 0.9 * rate:
-            break  # this process cannot publish faster: the figure is a lower bound
-    return best, cpu
+            # this process cannot publish faster: the figure is a lower bound
+            return best, cpu, f"publisher at {rate}"
+    return best, cpu, "none"
 
 
 def run() -> list[dict]:
@@ -106,6 +107,7 @@ def run() -> list[dict]:
 
     graph = Graph()
     bare_rates, view_rates, cpu_ratios = [], [], []
+    stops: dict[str, list[str]] = {"bare": [], "client": []}
     try:
         pub = graph.node.create_publisher(
             JointState, TOPIC, QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
@@ -125,7 +127,8 @@ def run() -> list[dict]:
                 )
                 try:
                     pid = peer.proc.pid if kind == "bare" else view.pid
-                    rate, cpu = sweep(graph, pub, peer, pid, subscribers=1)
+                    rate, cpu, stop = sweep(graph, pub, peer, pid, subscribers=1)
+                    stops[kind].append(stop)
                 finally:
                     peer.close()
                 # the next receiver alone: the bare one gone, the view's lazy subscription too
@@ -143,9 +146,10 @@ def run() -> list[dict]:
     ref = f"bare raw rclpy subscription, same run, median of {SWEEPS} alternating sweeps"
     rows = [
         row("view.forward", "zero-loss JointState rate, live_view -> 1 client", view_rate,
-            "msg/s", f"{ref} (rates tried: {rates})", view_rate / bare_rate if bare_rate else None),
+            "msg/s", f"{ref} (rates tried: {rates}; limit: {', '.join(stops['client'])})",
+            view_rate / bare_rate if bare_rate else None),
         row("view.forward", "zero-loss JointState rate, bare raw subscription", bare_rate,
-            "msg/s", f"rates tried: {rates}", None),
+            "msg/s", f"rates tried: {rates}; limit: {', '.join(stops['bare'])}", None),
     ]  # fmt: skip
     if cpu_ratios:
         view_us = 1e6 * float(np.median([v for v, _ in cpu_ratios]))
