@@ -217,6 +217,8 @@ def test_stale_commands_hold_the_measured_position(rig_factory):
     assert 0.4 < m["revolute"] < 1.1
     values = rig.bus_diagnostics(lambda v: v["holding"] == "True")
     assert values["holding"] == "True"
+    # The stream stopped once; a loaded machine may add stalls longer than 0.3 s.
+    assert int(values["command_holds"]) >= 1
     # The driver keeps sending the hold (the module's own watchdog stays fed) and
     # never the stale target again.
     rig.emu.request("clear_applied")

@@ -24,6 +24,7 @@ from snake_common.ros_params import current, declare
 from std_srvs.srv import Trigger
 
 from snake_driver import conversions as conv
+from snake_driver import health
 from snake_driver import protocol as p
 from snake_driver.commands import CommandError, JointLimits
 from snake_driver.driver import BusDriver, DriverConfig
@@ -48,10 +49,6 @@ class BusDriverNode(LifecycleNode):
         self._sub = None
         self._diag_timer = None
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", QOS_DEPTH)
-        self._last_snapshot = None
-        self._cycles = 0
-        self._overruns = 0
-        self._diag_mark = (time.monotonic(), 0)
         self.create_service(Trigger, "~/estop", self._on_estop)
         self.create_service(Trigger, "~/reset_estop", self._on_reset_estop)
         self.create_service(Trigger, "~/clear_errors", self._on_clear_errors)
@@ -154,20 +151,12 @@ class BusDriverNode(LifecycleNode):
 
     # --- the bus thread ------------------------------------------------------------------
     def _run(self) -> None:
-        period = 1.0 / self.values["driver.cycle_rate_hz"]
-        next_time = time.monotonic()
+        self.driver.start_pacing()
         while not self._stop.is_set():
             snapshot = self.driver.cycle()
             if snapshot is not None:
-                self._cycles += 1
                 self._publish(snapshot)
-            next_time += period
-            delay = next_time - time.monotonic()
-            if delay < 0.0:
-                self._overruns += 1
-                next_time = time.monotonic()
-                delay = 0.0
-            self._stop.wait(delay)
+            self._stop.wait(self.driver.pace(snapshot is not None))
 
     def _stop_thread(self) -> None:
         self._stop.set()
@@ -177,7 +166,6 @@ class BusDriverNode(LifecycleNode):
 
     def _publish(self, snapshot) -> None:
         stamp = self.get_clock().now().to_msg()
-        self._last_snapshot = snapshot
         joints = conv.joint_state(stamp, snapshot.states, self.limits)
         if joints is not None:
             self._pubs["joint_states"].publish(joints)
@@ -245,85 +233,7 @@ class BusDriverNode(LifecycleNode):
         driver = self.driver
         if driver is None:
             return
-        now = time.monotonic()
-        mark_time, mark_cycles = self._diag_mark
-        rate = (self._cycles - mark_cycles) / max(now - mark_time, 1e-9)
-        self._diag_mark = (now, self._cycles)
-        stats = driver.stats
-        snapshot = self._last_snapshot
-        silent = set(driver.silent)
-        if not driver.link_up:
-            level, message = "error", f"bus adapter lost: {driver.config.port}; reconnecting"
-        elif silent:
-            level, message = "error", f"silent module(s): {', '.join(map(str, sorted(silent)))}"
-        elif driver.estop_latched:
-            level, message = "warn", "e-stop latched (torque off)"
-        elif not driver.active:
-            level, message = "ok", "inactive"
-        elif snapshot is not None and snapshot.holding:
-            level, message = "ok", "holding the measured positions (no fresh command)"
-        else:
-            level, message = "ok", "commanding"
-        mean_rtt = stats.rtt_sum / stats.rtt_count if stats.rtt_count else 0.0
-        bus_values = {
-            "port": driver.config.port,
-            "baud": driver.config.baud,
-            "link": "up" if driver.link_up else "down",
-            "active": driver.active,
-            "cycle_rate_hz": rate,
-            "cycle_rate_target_hz": self.values["driver.cycle_rate_hz"],
-            "wire_limit_hz": driver.timing.max_cycle_rate(len(driver.ids)),
-            "cycles": stats.cycles,
-            "overruns": self._overruns,
-            "rtt_last_ms": stats.rtt_last * 1e3,
-            "rtt_mean_ms": mean_rtt * 1e3,
-            "rtt_max_ms": stats.rtt_max * 1e3,
-            "crc_errors": stats.crc_errors,
-            "framing_errors": stats.framing_errors,
-            "timeouts": stats.timeouts,
-            "retries": stats.retries,
-            "module_errors": stats.module_errors,
-            "stray_frames": stats.stray_frames,
-            "replies": stats.replies,
-            "rejected_commands": driver.rejected_commands,
-            "link_losses": driver.link_losses,
-            "reconnects": driver.reconnects,
-            "estop": driver.estop_latched,
-            "holding": bool(snapshot.holding) if snapshot is not None else True,
-        }
-        statuses = [
-            conv.diagnostic("bus_driver: bus", driver.config.port, level, message, bus_values)
-        ]
-        states = snapshot.states if snapshot is not None else driver.states
-        for module_id in driver.ids:
-            ms = stats.module(module_id)
-            state = states.get(module_id)
-            values = {
-                "replies": ms.replies,
-                "missed": ms.missed,
-                "retries": ms.retries,
-                "rx_errors": driver.rx_errors.get(module_id, 0),
-            }
-            if state is not None:
-                values.update(
-                    supply_voltage=state.supply_voltage, current=state.current, status=state.status
-                )
-            if module_id in silent:
-                lvl, msg = "error", "silent: no valid reply"
-            elif state is not None and state.status & (p.ALERT_STATUS | p.Status.WATCHDOG_HOLD):
-                names = [
-                    f.name
-                    for f in p.Status
-                    if state.status & f & (p.ALERT_STATUS | p.Status.WATCHDOG_HOLD)
-                ]
-                lvl, msg = "warn", ", ".join(names)
-            else:
-                lvl, msg = "ok", "ok"
-            statuses.append(
-                conv.diagnostic(
-                    f"bus_driver: module {module_id}", f"snake module {module_id}", lvl, msg, values
-                )
-            )
+        statuses = [conv.diagnostic(h) for h in health.report(driver.view())]
         self._diag_pub.publish(conv.diagnostics(self.get_clock().now().to_msg(), statuses))
 
 

@@ -9,6 +9,7 @@ from sensor_msgs.msg import JointState, Range
 
 from snake_driver import protocol as p
 from snake_driver.commands import JointLimits, Target, validate
+from snake_driver.health import Health, Level
 from snake_msgs.msg import ModuleState as ModuleStateMsg
 from snake_msgs.msg import ModuleStateArray
 
@@ -73,18 +74,20 @@ def head_range(stamp, state: p.ModuleState, fov: float, lo: float, hi: float) ->
     return msg
 
 
-LEVELS = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN, "error": DiagnosticStatus.ERROR}
+LEVELS = {
+    Level.OK: DiagnosticStatus.OK,
+    Level.WARN: DiagnosticStatus.WARN,
+    Level.ERROR: DiagnosticStatus.ERROR,
+}
 
 
-def diagnostic(
-    name: str, hardware_id: str, level: str, message: str, values: dict
-) -> DiagnosticStatus:
+def diagnostic(status: Health) -> DiagnosticStatus:
     return DiagnosticStatus(
-        level=LEVELS[level],
-        name=name,
-        message=message,
-        hardware_id=hardware_id,
-        values=[KeyValue(key=k, value=_text(v)) for k, v in values.items()],
+        level=LEVELS[status.level],
+        name=status.name,
+        message=status.message,
+        hardware_id=status.hardware_id,
+        values=[KeyValue(key=k, value=_text(v)) for k, v in status.values.items()],
     )
 
 

@@ -16,10 +16,14 @@ decides what reaches the modules lives here:
   probe_period_s until it answers;
 - LinkDown closes the port; cycle() then tries to reopen it every
   reconnect_period_s and resumes from the measured state.
+
+pace() schedules the cycles (pacing.CyclePacer) and view() copies what the
+health policy (health.report) reads, both under the lock the cycle holds.
 """
 
 from __future__ import annotations
 
+import copy
 import logging
 import threading
 import time
@@ -34,6 +38,8 @@ from snake_driver.commands import JointLimits, Target, setpoints
 from snake_driver.driver_params import from_params
 from snake_driver.errors import BusTimeout, LinkDown, ModuleError, ProtocolError
 from snake_driver.framing import BROADCAST_ID, encode_frame
+from snake_driver.health import DriverView
+from snake_driver.pacing import CyclePacer
 from snake_driver.timing import BusTiming
 
 SETUP_MARGIN_S = 0.05
@@ -47,6 +53,7 @@ class ConfigurationError(ProtocolError):
 class DriverConfig:
     port: str = "/dev/snake_bus"
     baud: int = 1_000_000
+    cycle_rate_hz: float = 100.0
     reply_timeout_s: float = 0.01
     retries: int = 2
     command_timeout_s: float = 0.5
@@ -128,6 +135,9 @@ class BusDriver:
         self.link_losses = 0
         self.reconnects = 0
         self.rejected_commands = 0
+        self.command_holds = 0  # command streams that went stale while commanding
+        self.holding = True
+        self.pacer = CyclePacer(1.0 / config.cycle_rate_hz, clock())
         self.identities: dict[int, p.Identity] = {}
         self.stats = BusStats()  # survives reconnects
         self.rx_errors: dict[int, int] = {}
@@ -281,7 +291,8 @@ class BusDriver:
             self.command_time = received
 
     def reject_command(self) -> None:
-        self.rejected_commands += 1
+        with self.lock:
+            self.rejected_commands += 1
 
     def estop(self) -> str:
         """Latch torque off; sent now if the bus is up and every cycle after."""
@@ -343,6 +354,8 @@ class BusDriver:
             self.target = self.command
             self._commanding = True
             return False
+        if self._commanding and self.command_time >= self.restart_time:
+            self.command_holds += 1  # the command watchdog tripped: the stream went stale
         if self.target is None or self._commanding:
             # Latch the hold once: re-measuring every cycle would let a loaded joint creep.
             self.target = self._measured_target()
@@ -391,6 +404,7 @@ class BusDriver:
         elif sps:
             self.bus.broadcast(p.sync_write(sps))
         self._probe(now)
+        self.holding = holding
         return Snapshot(
             now,
             dict(self.states),
@@ -400,6 +414,41 @@ class BusDriver:
             holding,
             dict(self.rx_errors),
         )
+
+    def pace(self, produced: bool) -> float:
+        """Account the cycle just finished; return the wait until the next one is due."""
+        with self.lock:
+            return self.pacer.step(self.clock(), produced)
+
+    def start_pacing(self) -> None:
+        """Schedule the cycles from now on (the bus thread starts)."""
+        with self.lock:
+            self.pacer = CyclePacer(1.0 / self.config.cycle_rate_hz, self.clock())
+
+    def view(self) -> DriverView:
+        """A consistent copy of what the health policy reads (taken under the lock)."""
+        with self.lock:
+            return DriverView(
+                port=self.config.port,
+                baud=self.config.baud,
+                link_up=self.link_up,
+                active=self.active,
+                estop=self.estop_latched,
+                holding=self.holding,
+                ids=tuple(self.ids),
+                silent=frozenset(self.silent),
+                states=dict(self.states),
+                rx_errors=dict(self.rx_errors),
+                stats=copy.deepcopy(self.stats),
+                rejected_commands=self.rejected_commands,
+                command_holds=self.command_holds,
+                link_losses=self.link_losses,
+                reconnects=self.reconnects,
+                overruns=self.pacer.overruns,
+                cycle_rate_hz=self.pacer.rate(self.clock()),
+                cycle_rate_target_hz=self.config.cycle_rate_hz,
+                wire_limit_hz=self.timing.max_cycle_rate(len(self.ids)),
+            )
 
     def _count_rx_errors(self, states: dict[int, p.ModuleState]) -> None:
         for module_id, state in states.items():
