@@ -213,3 +213,26 @@ def joint_names(module_count: int) -> list[str]:
     """rev_1..rev_{N-1} then lin_1..lin_{N-1}: the order of q in DESIGN.md."""
     joints = range(1, module_count)
     return [f"rev_{i}" for i in joints] + [f"lin_{i}" for i in joints]
+
+
+def split_joints(q):
+    """(revolute, linear): the two blocks of a joint vector in joint_names order.
+
+    Works on lists, tuples and numpy arrays (the last axis is the joint axis).
+    """
+    array = hasattr(q, "shape")
+    size = q.shape[-1] if array else len(q)
+    if size % 2:
+        raise ValueError(f"a joint vector has two blocks of N-1, got {size} values")
+    half = size // 2
+    if array:
+        return q[..., :half], q[..., half:]
+    return q[:half], q[half:]
+
+
+def join_joints(revolute: Iterable[float], linear: Iterable[float]) -> list[float]:
+    """One joint vector in joint_names order from its revolute and linear blocks."""
+    revolute, linear = list(revolute), list(linear)
+    if len(revolute) != len(linear):
+        raise ValueError(f"{len(revolute)} revolute but {len(linear)} linear joints")
+    return revolute + linear

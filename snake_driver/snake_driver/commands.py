@@ -2,27 +2,34 @@
 
 A command names every joint exactly once (rev_1..rev_{N-1}, lin_1..lin_{N-1},
 any order) with finite positions inside the joint limits and, if velocities
-are given, speeds within the speed limits. Anything else is refused whole with
-a CommandError and changes nothing. Setpoints are quantized so that the value
-a module decodes is inside the limits too.
+are given, speeds within the speed limits (snake_common.joint_commands, the
+check the simulator makes too). Anything else is refused whole with a
+CommandError and changes nothing. Setpoints are quantized so that the value a
+module decodes is inside the limits too.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from snake_common.joint_commands import JointBounds, Reason, check
 from snake_common.params import joint_names
 
 from snake_driver import protocol as p
 from snake_driver.driver_params import from_params
 
-SLACK = 1e-9  # float noise at a limit (a planner's 0.05 computed as 0.05000000000000001)
-
 
 class CommandError(ValueError):
-    """A joint command that is refused (names, lengths, NaN, limits)."""
+    """A joint command or joint limits that are refused (names, lengths, NaN, limits).
+
+    reason is the joint_commands.Reason of a refused command (None for limits
+    the wire cannot carry).
+    """
+
+    def __init__(self, message: str, reason: Reason | None = None):
+        super().__init__(message)
+        self.reason = reason
 
 
 @dataclass(frozen=True)
@@ -43,6 +50,12 @@ class JointLimits:
 
     def names(self) -> list[str]:
         return joint_names(self.module_count)
+
+    @property
+    def bounds(self) -> JointBounds:
+        return JointBounds(
+            self.revolute_limit, self.linear_stroke, self.revolute_speed, self.linear_speed
+        )
 
     def check_encodable(self) -> None:
         """The wire format must be able to carry every value inside these limits."""
@@ -76,43 +89,11 @@ def validate(
     velocities: Sequence[float],
     limits: JointLimits,
 ) -> Target:
-    expected = limits.names()
-    if len(names) != len(positions):
-        raise CommandError(f"{len(names)} names but {len(positions)} positions")
-    if velocities and len(velocities) != len(names):
-        raise CommandError(f"{len(names)} names but {len(velocities)} velocities")
-    if len(set(names)) != len(names):
-        raise CommandError("a joint is named twice")
-    unknown = sorted(set(names) - set(expected))
-    if unknown:
-        raise CommandError(f"unknown joint(s) {', '.join(unknown)}")
-    missing = [n for n in expected if n not in set(names)]
-    if missing:
-        raise CommandError(f"missing joint(s) {', '.join(missing)}")
-    by_name = dict(zip(names, positions, strict=True))
-    speeds = dict(zip(names, velocities, strict=True)) if velocities else {}
-    rev, lin = [], []
-    for name in expected:
-        q = float(by_name[name])
-        is_rev = name.startswith("rev_")
-        lo, hi = (
-            (-limits.revolute_limit, limits.revolute_limit)
-            if is_rev
-            else (0.0, limits.linear_stroke)
-        )
-        if not math.isfinite(q):
-            raise CommandError(f"{name}: position {q} is not finite")
-        if not lo - SLACK <= q <= hi + SLACK:
-            raise CommandError(f"{name}: position {q} outside [{lo}, {hi}]")
-        if name in speeds:
-            v = float(speeds[name])
-            vmax = limits.revolute_speed if is_rev else limits.linear_speed
-            if not math.isfinite(v):
-                raise CommandError(f"{name}: velocity {v} is not finite")
-            if abs(v) > vmax * (1 + 1e-6):
-                raise CommandError(f"{name}: velocity {v} beyond the speed limit {vmax}")
-        (rev if is_rev else lin).append(min(max(q, lo), hi))
-    return Target(tuple(rev), tuple(lin))
+    """A Target from one command (snake_common.joint_commands.check), or CommandError."""
+    verdict = check(names, positions, velocities, limits.names(), limits.bounds)
+    if not verdict.accepted:
+        raise CommandError(verdict.message, verdict.reason)
+    return Target(verdict.revolute, verdict.linear)
 
 
 def setpoints(target: Target, limits: JointLimits) -> list[p.Setpoint]:

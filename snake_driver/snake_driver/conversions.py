@@ -6,6 +6,7 @@ import math
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from sensor_msgs.msg import JointState, Range
+from snake_common.params import join_joints
 
 from snake_driver import protocol as p
 from snake_driver.commands import JointLimits, Target, validate
@@ -26,9 +27,9 @@ def joint_state(stamp, states: dict[int, p.ModuleState], limits: JointLimits) ->
     msg = JointState()
     msg.header.stamp = stamp
     msg.name = limits.names()
-    msg.position = [states[k].revolute for k in range(1, n + 1)] + [
-        states[k].linear for k in range(1, n + 1)
-    ]
+    msg.position = join_joints(
+        (states[k].revolute for k in range(1, n + 1)), (states[k].linear for k in range(1, n + 1))
+    )
     return msg
 
 
