@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
@@ -98,3 +99,20 @@ def test_limits_the_wire_cannot_carry_are_refused_at_configure():
 def test_the_encoder_refuses_what_validation_would_have_caught():
     with pytest.raises(EncodeError):
         setpoints(Target((2.0,) * 7, (0.0,) * 7), LIMITS)
+
+
+def test_the_driver_config_is_the_parameter_table():
+    from snake_common.params import ParameterError, defaults
+    from snake_driver.driver import DriverConfig
+    from snake_driver.driver_params import DRIVER
+
+    table = defaults(DRIVER)
+    config = DriverConfig()
+    for field in dataclasses.fields(config):
+        assert getattr(config, field.name) == table[f"driver.{field.name}"]
+    assert DriverConfig.from_params({**table, "driver.baud": 500_000}).baud == 500_000
+    # The table's ranges and choices bound a config made in code too.
+    with pytest.raises(ParameterError, match=r"driver\.baud.*minimum"):
+        DriverConfig(baud=1200)
+    with pytest.raises(ParameterError, match=r"driver\.module_watchdog_action"):
+        DriverConfig(module_watchdog_action="reboot")

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 PRESET = float("nan")  # a friction.* value of NaN means "take it from pipe.surface"
@@ -199,6 +199,35 @@ def resolve(overrides: Mapping[str, Any], specs: Iterable[ParamSpec] = SHARED) -
             raise ParameterError(f"unknown parameter {name!r}")
         values[name] = table[name].coerce(value)
     return values
+
+
+def table_default(specs: Iterable[ParamSpec], name: str) -> Any:
+    """The default of `name` in specs: a config dataclass's field default comes from here."""
+    for spec in specs:
+        if spec.name == name:
+            return spec.default
+    raise KeyError(f"no parameter {name!r} in the table")
+
+
+def check_fields(config: Any, prefix: str, specs: Iterable[ParamSpec]) -> None:
+    """Check every field f of a config dataclass as the parameter `prefix + f` of specs.
+
+    A config then holds only values its node would accept (the ranges and
+    choices are the table's); ParameterError names the parameter otherwise.
+    """
+    table = {spec.name: spec for spec in specs}
+    for f in fields(config):
+        spec = table.get(prefix + f.name)
+        if spec is None:
+            raise ParameterError(
+                f"{type(config).__name__}.{f.name}: no {prefix}{f.name} in the table"
+            )
+        spec.check(getattr(config, f.name))
+
+
+def from_table(cls, values: Mapping[str, Any], prefix: str):
+    """A dataclass whose every field f is the value of the parameter `prefix + f`."""
+    return cls(**{f.name: values[prefix + f.name] for f in fields(cls)})
 
 
 def parse_assignment(text: str) -> tuple[str, str]:

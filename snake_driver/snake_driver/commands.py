@@ -14,10 +14,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from snake_common.joint_commands import JointBounds, Reason, check
-from snake_common.params import joint_names
+from snake_common.params import from_table, joint_names
 
 from snake_driver import protocol as p
-from snake_driver.driver_params import from_params
 
 
 class CommandError(ValueError):
@@ -42,7 +41,7 @@ class JointLimits:
 
     @classmethod
     def from_params(cls, values: dict) -> JointLimits:
-        return from_params(cls, values, "robot.")
+        return from_table(cls, values, "robot.")
 
     @property
     def joints(self) -> int:

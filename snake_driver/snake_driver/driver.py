@@ -31,11 +31,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import serial
+from snake_common.params import check_fields, from_table, table_default
 
 from snake_driver import protocol as p
 from snake_driver.bus import POLL_S, Bus, BusStats
 from snake_driver.commands import JointLimits, Target, setpoints
-from snake_driver.driver_params import from_params
+from snake_driver.driver_params import DRIVER
 from snake_driver.errors import BusTimeout, LinkDown, ModuleError, ProtocolError
 from snake_driver.framing import BROADCAST_ID, encode_frame
 from snake_driver.health import DriverView
@@ -49,24 +50,33 @@ class ConfigurationError(ProtocolError):
     """The bus does not hold the modules the parameters describe."""
 
 
+def _default(name: str):
+    return table_default(DRIVER, "driver." + name)
+
+
 @dataclass(frozen=True)
 class DriverConfig:
-    port: str = "/dev/snake_bus"
-    baud: int = 1_000_000
-    cycle_rate_hz: float = 100.0
-    reply_timeout_s: float = 0.01
-    retries: int = 2
-    command_timeout_s: float = 0.5
-    module_watchdog_s: float = 0.2
-    module_watchdog_action: str = "hold"
-    reconnect_period_s: float = 0.2
-    silent_cycles: int = 3
-    probe_period_s: float = 0.5
+    """The driver.* parameters the core uses: defaults and ranges are those of DRIVER."""
+
+    port: str = _default("port")
+    baud: int = _default("baud")
+    cycle_rate_hz: float = _default("cycle_rate_hz")
+    reply_timeout_s: float = _default("reply_timeout_s")
+    retries: int = _default("retries")
+    command_timeout_s: float = _default("command_timeout_s")
+    module_watchdog_s: float = _default("module_watchdog_s")
+    module_watchdog_action: str = _default("module_watchdog_action")
+    reconnect_period_s: float = _default("reconnect_period_s")
+    silent_cycles: int = _default("silent_cycles")
+    probe_period_s: float = _default("probe_period_s")
+
+    def __post_init__(self):
+        check_fields(self, "driver.", DRIVER)
 
     @classmethod
     def from_params(cls, values: dict) -> DriverConfig:
         """From the driver.* parameters (each field f is driver.f)."""
-        return from_params(cls, values, "driver.")
+        return from_table(cls, values, "driver.")
 
 
 @dataclass

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import fields
-
 from snake_common.params import ParamSpec
 
 
@@ -89,8 +87,3 @@ def range_check(values: dict) -> str | None:
     if values["driver.range_min"] > values["driver.range_max"]:
         return "driver.range_min must not exceed driver.range_max"
     return None
-
-
-def from_params(cls, values: dict, prefix: str):
-    """A dataclass whose every field f is the parameter `prefix + f`."""
-    return cls(**{f.name: values[prefix + f.name] for f in fields(cls)})

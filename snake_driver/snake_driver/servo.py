@@ -18,8 +18,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from snake_common.params import from_table
 
-from snake_driver.driver_params import from_params
 from snake_sim import actuators
 
 UNDERVOLTAGE = actuators.SERVO_MIN_VOLTAGE  # status flag, as the simulator raises it
@@ -40,7 +40,7 @@ class ActuatorLimits:
 
     @classmethod
     def from_params(cls, values: dict) -> ActuatorLimits:
-        return from_params(cls, values, "robot.")
+        return from_table(cls, values, "robot.")
 
     def at(self, voltage: float) -> actuators.Limits:
         """The simulator's limits at this supply voltage."""
