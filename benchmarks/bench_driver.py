@@ -119,8 +119,8 @@ def node_cpu() -> list[dict]:
     """The bus_driver node at 100 Hz: CPU seconds per cycle from /proc, cycles from /diagnostics."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
-    from harness import claim_domain_id
     from rclpy.executors import SingleThreadedExecutor
+    from snake_common.domains import claim_domain_id
 
     env = dict(
         os.environ, ROS_DOMAIN_ID=str(claim_domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST"
@@ -196,6 +196,5 @@ def run() -> list[dict]:
 
 
 if __name__ == "__main__":
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
     for row in run():
         print(row)

@@ -1,8 +1,8 @@
 """gait_planner: command stream rate and jitter at a subscriber in another process,
 and the planner's CPU time per gait cycle (the node during a goal, and the core alone).
 
-Processes and the probe node come from tests/harness.py (run_all.py puts tests/ on
-the path): the planner runs as its own process, the probe in this one.
+Processes and the probe node come from snake_common.graph (the tests' harness):
+the planner runs as its own process, the probe in this one.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ FAST = {"robot.revolute_speed": 20.0, "robot.linear_speed": 0.5, "gait.min_phase
 
 
 def _graph():
-    from harness import Graph
+    from snake_common.graph import Graph
 
     return Graph(node_name="bench_gait_probe")
 
@@ -33,8 +33,8 @@ def _close(graph) -> None:
 
 
 def stream(rate_hz: float) -> list[dict]:
-    from harness import wait_until
     from sensor_msgs.msg import JointState
+    from snake_common.graph import wait_until
 
     graph = _graph()
     arrivals: list[float] = []
@@ -74,7 +74,7 @@ def stream(rate_hz: float) -> list[dict]:
 
 
 def goal_cpu(rate_hz: float = 500.0, cycles: int = 5) -> list[dict]:
-    from harness import wait_until
+    from snake_common.graph import wait_until
     from snake_gait.params import resolve_gait
     from snake_gait.plan import build_plan
 
@@ -133,7 +133,7 @@ def core_cpu(rate_hz: float = 500.0, repeats: int = 20) -> list[dict]:
 
 
 def run() -> list[dict]:
-    from harness import claim_domain_id
+    from snake_common.domains import claim_domain_id
 
     os.environ["ROS_DOMAIN_ID"] = str(claim_domain_id())
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"

@@ -12,7 +12,6 @@ import os
 import shutil
 import signal
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -91,7 +90,7 @@ class Graph:
     """A publisher/subscriber node in this process and node processes on our own domain."""
 
     def __init__(self):
-        from harness import claim_domain_id
+        from snake_common.domains import claim_domain_id
 
         os.environ["ROS_DOMAIN_ID"] = str(claim_domain_id())
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -107,7 +106,7 @@ class Graph:
         self.procs: list[subprocess.Popen] = []
 
     def start(self, executable: str, params: dict) -> subprocess.Popen:
-        from harness import ros_arguments
+        from snake_common.node_args import ros_arguments
 
         argv = [shutil.which(executable), *ros_arguments(params)]
         proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -288,6 +287,5 @@ def run() -> list[dict]:
 
 
 if __name__ == "__main__":
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
     for row in run():
         print(row)

@@ -40,8 +40,8 @@ def core_rtf(n: int) -> float:
 
 
 def node_rtf(with_planner: bool) -> float:
-    from harness import Graph, wait_until
     from rosgraph_msgs.msg import Clock
+    from snake_common.graph import Graph, wait_until
 
     graph = Graph(node_name="bench_sim_probe")
     try:
@@ -93,9 +93,5 @@ def run() -> list[dict]:
 
 
 if __name__ == "__main__":
-    import sys
-    from pathlib import Path
-
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
     for row in run():
         print(row)

@@ -46,7 +46,6 @@ def table(rows: list[dict]) -> str:
 
 
 def main(argv: list[str]) -> int:
-    sys.path.insert(0, str(HERE.parent / "tests"))  # claim_domain_id() from the harness
     sys.path.insert(0, str(HERE))  # benchlib
     selected = [
         p for p in sorted(HERE.glob("bench_*.py")) if not argv or any(a in p.stem for a in argv)

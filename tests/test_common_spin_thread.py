@@ -10,7 +10,7 @@ import pytest
 import rclpy
 from harness import HarnessError, wait_until
 from rclpy.executors import SingleThreadedExecutor
-from snake_common.spin_thread import SpinThread
+from snake_common.spin_thread import SpinThread, SpunNode
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
@@ -129,7 +129,8 @@ def test_goal_answers_from_another_process_are_never_dropped(graph):
 
     An answer the spin thread handles in between is dropped ("Ignoring unexpected
     goal response") and the future never completes: a fresh-clone run of
-    snake-experiment hung that way. Sent inside paused(), every goal is answered.
+    snake-experiment hung that way. Sent by SpunNode.send_goal (inside paused()),
+    every goal is answered.
     A 1 us GIL switch interval makes the race likely: without the pause this test
     failed 3 runs of 3 (one or more of its 400 goals never answered).
     """
@@ -141,8 +142,7 @@ def test_goal_answers_from_another_process_are_never_dropped(graph):
     try:
         lost = 0
         for _ in range(GOALS):
-            with graph.paused():
-                future = client.send_goal_async(Locomote.Goal(cycles=1))
+            future = graph.send_goal(client, Locomote.Goal(cycles=1))  # SpunNode: paused inside
             try:
                 wait_until(future.done, 5, "the goal's answer")
             except HarnessError:
@@ -151,3 +151,34 @@ def test_goal_answers_from_another_process_are_never_dropped(graph):
         sys.setswitchinterval(before)
         graph.destroy(client)
     assert lost == 0
+
+
+def test_a_spun_node_changes_entities_under_a_flood_and_closes_once():
+    """SpunNode's methods pause internally: the crash pattern of rclpy#255, without a wrapper."""
+    spun = SpunNode("spun_node_test", thread_name="spun-test")
+    calls = []
+    stop = threading.Event()
+    try:
+        pub = spun.publisher(String, "/spun_flood", 100)
+        spun.subscription(String, "/spun_flood", lambda _m: calls.append(1), 100)
+
+        def flood():
+            while not stop.is_set():
+                pub.publish(String(data="x"))
+                stop.wait(0.0002)  # pacing of the flood, not synchronisation
+
+        flooder = threading.Thread(target=flood, daemon=True)
+        flooder.start()
+        wait_until(lambda: len(calls) > 50, 10, "the flood to reach the callback")
+        for _ in range(150):
+            sub = spun.subscription(String, "/spun_flood", lambda _m: None, 10)
+            client = spun.client(Trigger, "/spun_nothing")
+            spun.destroy(sub, client)
+        count = len(calls)
+        wait_until(lambda: len(calls) > count + 50, 10, "callbacks to go on after the changes")
+        assert spun.node.count_subscribers("/spun_flood") == 1  # every extra one destroyed
+    finally:
+        stop.set()
+        spun.close()
+        spun.close()  # twice is safe
+    assert not spun.context.ok()

@@ -12,17 +12,11 @@ import threading
 import time
 from collections.abc import Callable, Iterable
 
-import rclpy
 from action_msgs.msg import GoalStatus
-from rclpy.action import ActionClient
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from snake_common.spin_thread import SpinThread
+from snake_common.spin_thread import SpunNode
 
 from snake_analysis.processes import ProcessError
 from snake_msgs.action import Locomote
@@ -43,25 +37,18 @@ class _Stopped(Exception):
 
 class ExperimentClient:
     def __init__(self, domain_id: int, namespace: str = "/snake", name: str = "snake_experiment"):
-        self.context = Context()
-        rclpy.init(
-            context=self.context,
-            domain_id=domain_id,
-            signal_handler_options=SignalHandlerOptions.NO,
-        )
-        self.namespace = namespace.rstrip("/")
         # No rosout: two clients in one process would register the same logger name.
-        self.node = Node(name, namespace=namespace, context=self.context, enable_rosout=False)
+        # Entities and action requests go through the SpunNode, which pauses its spin.
+        self.spun = SpunNode(
+            name, namespace, domain_id, enable_rosout=False, thread_name="experiment-spin"
+        )
+        self.node = self.spun.node
+        self.namespace = namespace.rstrip("/")
         self.gait: GaitState | None = None
         self._gait_lock = threading.Lock()
-        self.node.create_subscription(GaitState, "gait_state", self._on_gait, 10)
-        self.action = ActionClient(self.node, Locomote, "locomote")
+        self.spun.subscription(GaitState, "gait_state", self._on_gait, 10)
+        self.action = self.spun.action_client(Locomote, "locomote")
         self.commands = None  # created by run_profile only: the sim locks to commanders
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        # Entities made or dropped later (the command publisher, the /clock
-        # subscription) change only while this thread is paused.
-        self._spin = SpinThread(self.executor, self.context, name="experiment-spin").start()
 
     def _on_gait(self, msg: GaitState) -> None:
         with self._gait_lock:
@@ -109,22 +96,17 @@ class ExperimentClient:
             if on_feedback is not None:
                 on_feedback(msg.feedback)
 
-        # rclpy 7.1 files a request only after sending it (ros2/rclpy#1123): an answer
-        # the spin thread handles in between is dropped and the future never completes.
-        with self._spin.paused():
-            send = self.action.send_goal_async(goal, feedback_callback=feedback)
+        send = self.spun.send_goal(self.action, goal, feedback)
         handle = self._wait(send, 30.0, "the goal to be accepted", abort, check)
         if not handle.accepted:
             raise GoalFailed("gait_planner rejected the locomote goal")
-        with self._spin.paused():
-            result_future = handle.get_result_async()
+        result_future = self.spun.get_result(handle)
         try:
             result = self._wait(
                 result_future, timeout, f"{cycles} gait cycles", abort, check, stop_when
             )
         except BaseException as exc:
-            with self._spin.paused():
-                handle.cancel_goal_async()
+            self.spun.cancel_goal(handle)
             deadline = time.monotonic() + 5.0
             while not result_future.done() and time.monotonic() < deadline:
                 time.sleep(0.02)
@@ -156,8 +138,7 @@ class ExperimentClient:
         """The runner's own joint_commands publisher (only when it is the commander)."""
         if self.commands is None:
             qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-            with self._spin.paused():
-                self.commands = self.node.create_publisher(JointState, "joint_commands", qos)
+            self.commands = self.spun.publisher(JointState, "joint_commands", qos)
         return self.commands
 
     def run_profile(
@@ -199,8 +180,7 @@ class ExperimentClient:
             if s > duration:
                 done.set()
 
-        with self._spin.paused():
-            sub = self.node.create_subscription(Clock, "/clock", on_clock, qos_profile_sensor_data)
+        sub = self.spun.subscription(Clock, "/clock", on_clock, qos_profile_sensor_data)
         try:
             deadline = time.monotonic() + timeout
             while not done.is_set():
@@ -214,16 +194,8 @@ class ExperimentClient:
         finally:
             # Without a joint_commands publisher the fast-mode sim steps freely again,
             # instead of waiting sim.lock_timeout per step for commands that stopped.
-            with self._spin.paused():
-                self.node.destroy_subscription(sub)
-                self.node.destroy_publisher(self.commands)
-                self.commands = None
+            self.spun.destroy(sub, self.commands)
+            self.commands = None
 
     def close(self) -> None:
-        try:
-            self._spin.stop()
-            self.executor.shutdown(timeout_sec=1.0)
-            self.node.destroy_node()
-        finally:
-            if self.context.ok():
-                rclpy.shutdown(context=self.context)
+        self.spun.close()
