@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 from rclpy.serialization import deserialize_message
+from snake_common.stamps import seconds
 
 from snake_analysis.recording import (
     BodySeries,
@@ -46,7 +47,7 @@ def message_class(type_name: str):
 
 
 def stamp(msg) -> float:
-    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+    return seconds(msg.header.stamp)
 
 
 def _short(topic: str) -> str:

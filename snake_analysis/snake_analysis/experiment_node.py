@@ -17,6 +17,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from snake_common.spin_thread import SpunNode
+from snake_common.stamps import seconds
 
 from snake_analysis.processes import ProcessError
 from snake_msgs.action import Locomote
@@ -163,7 +164,7 @@ class ExperimentClient:
         done = threading.Event()
 
         def on_clock(msg: Clock) -> None:
-            t = msg.clock.sec + 1e-9 * msg.clock.nanosec
+            t = seconds(msg.clock)
             if state["t0"] is None:
                 state["t0"] = t
             s = t - state["t0"]

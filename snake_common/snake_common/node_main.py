@@ -33,11 +33,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from snake_common.params import ParameterError
-
-try:  # where rclpy keeps it in Jazzy; raised when Ctrl-C lands inside node construction
-    from rclpy._rclpy_pybind11 import RCLError
-except ImportError:  # pragma: no cover - other rclpy builds
-    RCLError = RuntimeError
+from snake_common.rclpy_private import RCLError  # Ctrl-C inside node construction raises it
 
 STARTUP_ERRORS: tuple[type[BaseException], ...] = (ParameterError, ParameterException)
 

@@ -20,6 +20,7 @@ from rclpy.lifecycle import State, TransitionCallbackReturn
 from sensor_msgs.msg import JointState, Range
 from snake_common.node_main import run_node
 from snake_common.params import ROBOT, ParameterError
+from snake_common.rclpy_private import lifecycle_state
 from snake_common.ros_params import current, declare
 from std_srvs.srv import Trigger
 
@@ -137,14 +138,19 @@ class BusDriverNode(LifecycleNode):
             self.destroy_timer(self._diag_timer)
             self._diag_timer = None
 
+    def _state(self) -> str:
+        # Where rclpy hides the label (rclpy_private), else what this node knows itself.
+        known = "unconfigured" if self.driver is None else "active" if self._thread else "inactive"
+        return lifecycle_state(self) or known
+
     def _autostart(self) -> None:
-        label = self._state_machine.current_state[1]
+        label = self._state()
         if label == "unconfigured":
             self.trigger_configure()
-            label = self._state_machine.current_state[1]
+            label = self._state()
         if label == "inactive":
             self.trigger_activate()
-            label = self._state_machine.current_state[1]
+            label = self._state()
         if label == "active" or label == "finalized":
             self.destroy_timer(self._autostart_timer)
             self._autostart_timer = None

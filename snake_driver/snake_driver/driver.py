@@ -220,11 +220,7 @@ class BusDriver:
         return module_id if got else None
 
     def _setup_modules(self) -> None:
-        action = (
-            p.WatchdogAction.TORQUE_OFF
-            if self.config.module_watchdog_action == "torque_off"
-            else p.WatchdogAction.HOLD
-        )
+        action = p.WatchdogAction[self.config.module_watchdog_action.upper()]
         for module_id in self.live_ids():
             self.bus.command(p.watchdog(module_id, self.config.module_watchdog_s, action))
             self.bus.command(p.clear(module_id))

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from snake_common.params import ParamSpec
 
+from snake_driver.protocol import WatchdogAction
+
 
 def _p(name, default, description, unit="", **kw) -> ParamSpec:
     return ParamSpec(name, default, description, unit, **kw)
@@ -51,9 +53,9 @@ DRIVER = (
     ),
     _p(
         "driver.module_watchdog_action",
-        "hold",
+        WatchdogAction.HOLD.name.lower(),
         "what a module does when its watchdog expires",
-        choices=("hold", "torque_off"),
+        choices=tuple(a.name.lower() for a in WatchdogAction),
     ),
     _p(
         "driver.reconnect_period_s",

@@ -13,12 +13,12 @@ import threading
 import time
 from dataclasses import replace
 
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from snake_common.params import ParamSpec
+from snake_common.rclpy_private import RCLError
 from snake_common.ros_params import declare
 from std_srvs.srv import Trigger
 
