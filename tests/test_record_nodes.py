@@ -34,7 +34,7 @@ BEST_EFFORT = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
 
 
 def standard_messages() -> dict[str, object]:
-    """The standard types of the DESIGN.md topic table, on test topics."""
+    """The standard types of the docs/design.md topic table, on test topics."""
     js = JointState(name=["rev_1", "lin_1"], position=[0.3, 0.02], velocity=[0.1, 0.0])
     js.header.frame_id = "pipe"
     marker = Marker(ns="body", id=3, type=Marker.CUBE, action=Marker.ADD)

@@ -18,7 +18,7 @@ from snake_record.schema import (
     split_type,
 )
 
-# Every type the stack publishes (DESIGN.md topic table) plus the snake_msgs interfaces.
+# Every type the stack publishes (docs/design.md topic table) plus the snake_msgs interfaces.
 STACK_TYPES = [
     "sensor_msgs/msg/JointState",
     "sensor_msgs/msg/Range",

@@ -18,7 +18,7 @@ REPO = Path(__file__).resolve().parent.parent
 VENV_BIN = REPO / ".venv" / "bin"
 PACKAGES = sorted(p.parent.name for p in REPO.glob("*/package.xml"))
 PYTHON_PACKAGES = [p for p in PACKAGES if (REPO / p / "setup.py").exists()]
-# The node executables DESIGN.md names, by package.
+# The node executables docs/design.md names, by package.
 NODE_EXECUTABLES = {
     "snake_gait": ["gait_planner"],
     "snake_sim": ["kinematic_sim"],

@@ -1,4 +1,4 @@
-"""snake-experiment and snake-analyze (flags fixed by DESIGN.md; docs/experiments.md).
+"""snake-experiment and snake-analyze (flags fixed by docs/design.md; docs/experiments.md).
 
 Exit codes: 0 success, 1 the run or the analysis failed (one-line reason on
 stderr), 2 bad command line, 130 interrupted (Ctrl-C; bags recorded so far are

@@ -27,7 +27,7 @@ from snake_analysis.recording import (
     RecordingError,
 )
 
-# Topic names relative to the robot namespace (DESIGN.md).
+# Topic names relative to the robot namespace (docs/design.md).
 TOPICS = ("joint_commands", "joint_states", "module_states", "head_range", "gait_state",
           "body_state")  # fmt: skip
 PARAMETERS_KEY = "snake_experiment.parameters"  # metadata.yaml custom_data key

@@ -25,7 +25,7 @@ from snake_common.params import SHARED, resolve
 from snake_analysis.processes import NodeProcess, ProcessError, wait_for
 
 NAMESPACE = "/snake"
-# DESIGN.md's topic table: what every bag holds.
+# docs/design.md's topic table: what every bag holds.
 RECORDED = ("joint_commands", "joint_states", "module_states", "head_range", "gait_state",
             "body_state", "markers", "/diagnostics", "/clock")  # fmt: skip
 # The topics the analyses need; the gait starts once the recorder has them all.
@@ -39,7 +39,7 @@ STARTUP_TIMEOUT_S = 60.0
 @dataclass
 class RunSpec:
     name: str  # bag directory name
-    params: dict[str, Any]  # DESIGN.md parameters for every node
+    params: dict[str, Any]  # docs/design.md parameters for every node
     drive: Callable[[Any, threading.Event, Callable[[], None]], None]
     condition: dict[str, Any] = field(default_factory=dict)
     gait_remaps: tuple[str, ...] = ()  # ros remap rules for gait_planner only
@@ -75,7 +75,7 @@ class Progress:
 
 
 def known_specs() -> tuple:
-    """DESIGN.md's table plus the gait's and the sim's own parameters (gait.*, sim.*)."""
+    """docs/design.md's table plus the gait's and the sim's own parameters (gait.*, sim.*)."""
     from snake_gait.params import ALL_SPECS as GAIT_SPECS
     from snake_sim.settings import SIM as SIM_SPECS
 

@@ -1,4 +1,4 @@
-# Shared robot parameters: what every node must agree on (DESIGN.md).
+# Shared robot parameters: what every node must agree on (docs/design.md).
 # Any node takes it: --ros-args --params-file robot.yaml
 # Generated from snake_common/params.py (tests/test_params.py checks they agree).
 /**:

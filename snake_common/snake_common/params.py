@@ -1,4 +1,4 @@
-"""The parameters every snake node and tool agrees on (DESIGN.md), as pure data.
+"""The parameters every snake node and tool agrees on (docs/design.md), as pure data.
 
 One table serves the rclpy nodes (descriptors, ranges, validation), the
 command-line tools (`--param name:=value`) and the cores (typed configs), so a
@@ -239,7 +239,7 @@ def parse_assignment(text: str) -> tuple[str, str]:
 
 
 def joint_names(module_count: int) -> list[str]:
-    """rev_1..rev_{N-1} then lin_1..lin_{N-1}: the order of q in DESIGN.md."""
+    """rev_1..rev_{N-1} then lin_1..lin_{N-1}: the order of q in docs/design.md."""
     joints = range(1, module_count)
     return [f"rev_{i}" for i in joints] + [f"lin_{i}" for i in joints]
 

@@ -401,7 +401,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
         action="append",
         default=[],
         metavar="NAME:=VALUE",
-        help="a robot.* parameter or supply_voltage (DESIGN.md)",
+        help="a robot.* parameter or supply_voltage (docs/design.md)",
     )
     args = parser.parse_args(argv)
     for rate in (args.corrupt_rate, args.drop_rate):

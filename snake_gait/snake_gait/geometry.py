@@ -11,7 +11,7 @@ and the front anchor.
 
 The functions take plain numbers (so the simulator and the analysis can use
 them without a plan); Geometry bundles the values of one robot in one pipe,
-built from the DESIGN.md parameter dict (snake_common.params.resolve output).
+built from the docs/design.md parameter dict (snake_common.params.resolve output).
 """
 
 from __future__ import annotations
@@ -118,7 +118,7 @@ class Geometry:
 
     @classmethod
     def from_params(cls, values: Mapping[str, Any]) -> Geometry:
-        """Build from the DESIGN.md parameter dict (plus the optional gait.middle_modules)."""
+        """Build from the docs/design.md parameter dict (plus the optional gait.middle_modules)."""
         n_modules = int(values["robot.module_count"])
         f = int(values["gait.anchor_modules"])
         n = int(values.get("gait.middle_modules", 0) or 0)

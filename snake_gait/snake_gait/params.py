@@ -1,4 +1,4 @@
-"""Parameters only the gait uses (DESIGN.md's shared table is snake_common.params).
+"""Parameters only the gait uses (docs/design.md's shared table is snake_common.params).
 
 The same ParamSpec table serves the core (GaitSettings.from_params) and the
 gait_planner node (declared with descriptors through snake_common.ros_params).

@@ -25,7 +25,7 @@ class FrictionLaw:
     model: str
     mu_coulomb: float
     mu_static: float
-    mu_viscous: float  # s/m: F_v = mu_v F_N v (DESIGN.md)
+    mu_viscous: float  # s/m: F_v = mu_v F_N v (docs/design.md)
     stribeck_velocity: float  # m/s
     stribeck_exponent: float
     backward_scale: float = 1.0  # friction for v < 0 relative to v > 0; 1 = symmetric

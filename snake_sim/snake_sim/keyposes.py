@@ -2,7 +2,7 @@
 
 It is not the gait (snake_gait builds that); it exists so that the simulator
 can be exercised and benchmarked on its own, and it follows the reading of
-eq. (2) in PAPER-NOTES.md: with the rear group anchored, the middle modules go
+eq. (2) in docs/paper.md: with the rear group anchored, the middle modules go
 from tilted (spanning the pipe at asin(D/L)) and retracted to straight and
 extended; the front anchors, the rear releases, and the middle goes back.
 Anchoring groups press the walls in a zigzag whose inner joints are commanded

@@ -1,4 +1,4 @@
-"""kinematic_sim: the simulated robot behind bus_driver's topics (DESIGN.md).
+"""kinematic_sim: the simulated robot behind bus_driver's topics (docs/design.md).
 
 The subscriber only stores the latest joint command; a timer steps the model
 with a fixed time step and publishes everything of that step.

@@ -39,7 +39,7 @@ class SimConfig:
 
     @classmethod
     def from_params(cls, overrides: dict | None = None) -> SimConfig:
-        """From DESIGN.md / sim.* parameter values (defaults for what is not given)."""
+        """From docs/design.md / sim.* parameter values (defaults for what is not given)."""
         try:
             v = resolve(overrides or {}, ALL_SPECS)
         except ValueError as exc:

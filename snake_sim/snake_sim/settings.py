@@ -1,4 +1,4 @@
-"""The simulator's own parameters (sim.*) next to the shared DESIGN.md table."""
+"""The simulator's own parameters (sim.*) next to the shared docs/design.md table."""
 
 from __future__ import annotations
 
