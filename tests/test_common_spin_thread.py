@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import sys
 import threading
 from pathlib import Path
@@ -39,16 +40,9 @@ def spun(request):
         rclpy.shutdown(context=context)
 
 
-def test_no_callback_runs_inside_a_paused_block(spun):
-    node, spin = spun
-    pub = node.create_publisher(String, "/spin_flood", 100)
-    state = {"paused": False, "overlaps": 0, "calls": 0}
-
-    def on_msg(_msg):
-        state["calls"] += 1
-        state["overlaps"] += state["paused"]
-
-    node.create_subscription(String, "/spin_flood", on_msg, 100)
+@contextlib.contextmanager
+def flooding(pub):
+    """Publish to pub from a thread as fast as it goes, for the block."""
     stop = threading.Event()
 
     def flood():
@@ -59,6 +53,23 @@ def test_no_callback_runs_inside_a_paused_block(spun):
     flooder = threading.Thread(target=flood, daemon=True)
     flooder.start()
     try:
+        yield
+    finally:
+        stop.set()
+        flooder.join(5)
+
+
+def test_no_callback_runs_inside_a_paused_block(spun):
+    node, spin = spun
+    pub = node.create_publisher(String, "/spin_flood", 100)
+    state = {"paused": False, "overlaps": 0, "calls": 0}
+
+    def on_msg(_msg):
+        state["calls"] += 1
+        state["overlaps"] += state["paused"]
+
+    node.create_subscription(String, "/spin_flood", on_msg, 100)
+    with flooding(pub):
         wait_until(lambda: state["calls"] > 50, 10, "the flood to reach the callback")
         # The pattern that crashed a test run: subscriptions and clients made and
         # dropped from another thread while messages keep the executor busy.
@@ -72,9 +83,6 @@ def test_no_callback_runs_inside_a_paused_block(spun):
                 state["paused"] = False
         calls = state["calls"]
         wait_until(lambda: state["calls"] > calls + 50, 10, "callbacks to resume after pauses")
-    finally:
-        stop.set()
-        flooder.join(5)
     assert state["overlaps"] == 0
 
 
@@ -157,28 +165,19 @@ def test_a_spun_node_changes_entities_under_a_flood_and_closes_once():
     """SpunNode's methods pause internally: the crash pattern of rclpy#255, without a wrapper."""
     spun = SpunNode("spun_node_test", thread_name="spun-test")
     calls = []
-    stop = threading.Event()
     try:
         pub = spun.publisher(String, "/spun_flood", 100)
         spun.subscription(String, "/spun_flood", lambda _m: calls.append(1), 100)
-
-        def flood():
-            while not stop.is_set():
-                pub.publish(String(data="x"))
-                stop.wait(0.0002)  # pacing of the flood, not synchronisation
-
-        flooder = threading.Thread(target=flood, daemon=True)
-        flooder.start()
-        wait_until(lambda: len(calls) > 50, 10, "the flood to reach the callback")
-        for _ in range(150):
-            sub = spun.subscription(String, "/spun_flood", lambda _m: None, 10)
-            client = spun.client(Trigger, "/spun_nothing")
-            spun.destroy(sub, client)
-        count = len(calls)
-        wait_until(lambda: len(calls) > count + 50, 10, "callbacks to go on after the changes")
+        with flooding(pub):
+            wait_until(lambda: len(calls) > 50, 10, "the flood to reach the callback")
+            for _ in range(150):
+                sub = spun.subscription(String, "/spun_flood", lambda _m: None, 10)
+                client = spun.client(Trigger, "/spun_nothing")
+                spun.destroy(sub, client)
+            count = len(calls)
+            wait_until(lambda: len(calls) > count + 50, 10, "callbacks to go on after the changes")
         assert spun.node.count_subscribers("/spun_flood") == 1  # every extra one destroyed
     finally:
-        stop.set()
         spun.close()
         spun.close()  # twice is safe
     assert not spun.context.ok()
