@@ -6,6 +6,8 @@ LinkDown starts a reconnect) and the root type at the boundary.
 
 from __future__ import annotations
 
+import enum
+
 
 class ProtocolError(Exception):
     """Root of every module-bus error."""
@@ -42,9 +44,10 @@ class ModuleError(ProtocolError):
     """A module answered with error bits set in its status packet."""
 
     def __init__(self, module_id: int, error: int):
-        from snake_driver.protocol import ErrorBits
-
-        names = ", ".join(flag.name for flag in ErrorBits if error & flag) or f"0x{error:02X}"
+        # error is a protocol.ErrorBits flag (named by its own members; errors.py
+        # imports nothing from protocol, which raises these) or a plain int.
+        members = type(error) if isinstance(error, enum.Flag) else ()
+        names = ", ".join(f.name for f in members if error & f) or f"0x{int(error):02X}"
         super().__init__(f"module {module_id} reports {names}")
         self.module_id = module_id
         self.error = error

@@ -274,7 +274,7 @@ def _status_params(frame: Frame, size: int) -> tuple[int, bytes]:
         raise FramingError("status packet without an error byte")
     error = frame.params[0]
     if error & ~ErrorBits.ALERT:
-        raise ModuleError(frame.module_id, error)
+        raise ModuleError(frame.module_id, ErrorBits(error))
     data = frame.params[1:]
     if len(frame.params) != size:
         raise FramingError(f"status of {len(frame.params)} bytes, expected {size}")
