@@ -103,13 +103,18 @@ def test_tests_change_the_probe_nodes_entities_only_through_the_pausing_helpers(
 
 def test_action_requests_from_tests_are_sent_with_the_spin_thread_paused():
     """rclpy#1123: a goal, result or cancel answer handled before the request is filed
-    is dropped, and its future never completes (a fresh-clone run hung that way)."""
+    is dropped, and its future never completes (a fresh-clone run hung that way).
+
+    SpunNode.send_goal / get_result / cancel_goal pause by themselves (the one
+    place that calls the *_async methods); anywhere else the call must sit in a
+    paused() block."""
     import re
 
     request = re.compile(r"\.(send_goal|get_result|cancel_goal)_async\(")
     here = Path(__file__).parent
-    files = [*here.glob("*.py"), here.parent / "benchmarks" / "bench_gait.py",
-             here.parent / "snake_analysis" / "snake_analysis" / "experiment_node.py"]  # fmt: skip
+    root = here.parent
+    files = [*here.glob("*.py"), *root.glob("benchmarks/*.py"), *root.glob("snake_*/snake_*/*.py")]
+    files.remove(root / "snake_common" / "snake_common" / "spin_thread.py")
     offenders = []
     for path in files:
         lines = path.read_text().splitlines()
