@@ -10,12 +10,53 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, fields
+from enum import StrEnum
 from typing import Any
 
 PRESET = float("nan")  # a friction.* value of NaN means "take it from pipe.surface"
 
 
 KIND_WORDS = {bool: "a boolean", int: "an integer", float: "a number", str: "a string"}
+
+
+class PipeShape(StrEnum):
+    RECTANGULAR = "rectangular"
+    CIRCULAR = "circular"
+
+
+class Surface(StrEnum):
+    """The surfaces of the paper's friction experiment (each a friction.* preset)."""
+
+    DRY = "dry"
+    OIL = "oil"
+    LUBRICANT = "lubricant"
+
+
+class FrictionModel(StrEnum):
+    """The friction laws of docs/paper.md: (5), (5)+(7), (4)+(5)+(7), (8)."""
+
+    COULOMB = "coulomb"
+    VISCOUS = "viscous"
+    STICTION = "stiction"
+    STRIBECK = "stribeck"
+
+
+class GaitPattern(StrEnum):
+    CONCERTINA = "concertina"
+    RECTILINEAR = "rectilinear"
+
+
+class AnchorCurve(StrEnum):
+    """The anchoring curves (9), (10)/(11) and (12)."""
+
+    TRIANGULAR = "triangular"
+    CYCLOID = "cycloid"
+    GAUSSIAN = "gaussian"
+
+
+def names(closed: type[StrEnum]) -> tuple[str, ...]:
+    """The values of a closed set, as a ParamSpec's choices (plain strings for ROS)."""
+    return tuple(member.value for member in closed)
 
 
 class ParameterError(ValueError):
@@ -117,7 +158,7 @@ ROBOT = (
     ),
 )
 PIPE = (
-    _p("pipe.shape", "rectangular", "pipe cross-section", choices=("rectangular", "circular")),
+    _p("pipe.shape", PipeShape.RECTANGULAR.value, "pipe cross-section", choices=names(PipeShape)),
     _p(
         "pipe.diameter",
         0.12,
@@ -129,12 +170,12 @@ PIPE = (
     _p("pipe.slope_deg", 0.0, "pipe axis above horizontal", "deg", min=-90.0, max=90.0),
     _p(
         "pipe.surface",
-        "dry",
+        Surface.DRY.value,
         "surface preset for the friction.* defaults",
-        choices=("dry", "oil", "lubricant"),
+        choices=names(Surface),
     ),
 )
-FRICTION_MODELS = ("coulomb", "viscous", "stiction", "stribeck")
+FRICTION_MODELS = names(FrictionModel)
 FRICTION = (
     _p(
         "friction.model",
@@ -163,12 +204,12 @@ FRICTION = (
     _p("friction.stribeck_exponent", PRESET, "k of eq. (8); NaN = preset", min=0.1, max=10.0),
 )
 GAIT = (
-    _p("gait.pattern", "concertina", "gait pattern", choices=("concertina", "rectilinear")),
+    _p("gait.pattern", GaitPattern.CONCERTINA.value, "gait pattern", choices=names(GaitPattern)),
     _p(
         "gait.anchor_curve",
-        "triangular",
+        AnchorCurve.TRIANGULAR.value,
         "anchoring curve",
-        choices=("triangular", "cycloid", "gaussian"),
+        choices=names(AnchorCurve),
     ),
     _p("gait.anchor_modules", 3, "f, anchoring modules", min=1, max=31, integer=True),
     _p(

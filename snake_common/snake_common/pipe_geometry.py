@@ -17,13 +17,15 @@ from __future__ import annotations
 
 import math
 
-SHAPES = ("rectangular", "circular")
+from snake_common.params import PipeShape, names
+
+SHAPES = names(PipeShape)
 
 
 def support_height(shape: str, diameter: float, module_width: float) -> float:
     """e0: height of the module's bottom above the pipe's lowest line."""
     _check_shape(shape)
-    if shape == "rectangular":
+    if shape == PipeShape.RECTANGULAR:
         return 0.0
     r, half_w = 0.5 * diameter, 0.5 * module_width
     return r - math.sqrt(max(r * r - half_w * half_w, 0.0))
@@ -33,7 +35,7 @@ def contact_height(shape: str, diameter: float, module_width: float, module_heig
     """Height of the side contact above the lowest line (at most the axis, where a
     tube is widest); mid-height of the module in a rectangular pipe."""
     e0 = support_height(shape, diameter, module_width)
-    if shape == "rectangular":
+    if shape == PipeShape.RECTANGULAR:
         return 0.5 * module_height
     return min(e0 + 0.5 * module_height, 0.5 * diameter)
 
@@ -45,7 +47,7 @@ def lateral_clearance(
     _check_shape(shape)
     if module_width >= diameter:
         return diameter - module_width
-    if shape == "rectangular":
+    if shape == PipeShape.RECTANGULAR:
         return diameter - module_width
     h = contact_height(shape, diameter, module_width, module_height)
     return 2.0 * math.sqrt(h * (diameter - h)) - module_width
