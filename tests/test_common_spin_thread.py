@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import sys
 import threading
 from pathlib import Path
@@ -10,7 +11,7 @@ import pytest
 import rclpy
 from harness import HarnessError, wait_until
 from rclpy.executors import SingleThreadedExecutor
-from snake_common.spin_thread import SpinThread
+from snake_common.spin_thread import SpinThread, SpunNode
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
@@ -39,16 +40,9 @@ def spun(request):
         rclpy.shutdown(context=context)
 
 
-def test_no_callback_runs_inside_a_paused_block(spun):
-    node, spin = spun
-    pub = node.create_publisher(String, "/spin_flood", 100)
-    state = {"paused": False, "overlaps": 0, "calls": 0}
-
-    def on_msg(_msg):
-        state["calls"] += 1
-        state["overlaps"] += state["paused"]
-
-    node.create_subscription(String, "/spin_flood", on_msg, 100)
+@contextlib.contextmanager
+def flooding(pub):
+    """Publish to pub from a thread as fast as it goes, for the block."""
     stop = threading.Event()
 
     def flood():
@@ -59,6 +53,23 @@ def test_no_callback_runs_inside_a_paused_block(spun):
     flooder = threading.Thread(target=flood, daemon=True)
     flooder.start()
     try:
+        yield
+    finally:
+        stop.set()
+        flooder.join(5)
+
+
+def test_no_callback_runs_inside_a_paused_block(spun):
+    node, spin = spun
+    pub = node.create_publisher(String, "/spin_flood", 100)
+    state = {"paused": False, "overlaps": 0, "calls": 0}
+
+    def on_msg(_msg):
+        state["calls"] += 1
+        state["overlaps"] += state["paused"]
+
+    node.create_subscription(String, "/spin_flood", on_msg, 100)
+    with flooding(pub):
         wait_until(lambda: state["calls"] > 50, 10, "the flood to reach the callback")
         # The pattern that crashed a test run: subscriptions and clients made and
         # dropped from another thread while messages keep the executor busy.
@@ -72,9 +83,6 @@ def test_no_callback_runs_inside_a_paused_block(spun):
                 state["paused"] = False
         calls = state["calls"]
         wait_until(lambda: state["calls"] > calls + 50, 10, "callbacks to resume after pauses")
-    finally:
-        stop.set()
-        flooder.join(5)
     assert state["overlaps"] == 0
 
 
@@ -129,7 +137,8 @@ def test_goal_answers_from_another_process_are_never_dropped(graph):
 
     An answer the spin thread handles in between is dropped ("Ignoring unexpected
     goal response") and the future never completes: a fresh-clone run of
-    snake-experiment hung that way. Sent inside paused(), every goal is answered.
+    snake-experiment hung that way. Sent by SpunNode.send_goal (inside paused()),
+    every goal is answered.
     A 1 us GIL switch interval makes the race likely: without the pause this test
     failed 3 runs of 3 (one or more of its 400 goals never answered).
     """
@@ -141,8 +150,7 @@ def test_goal_answers_from_another_process_are_never_dropped(graph):
     try:
         lost = 0
         for _ in range(GOALS):
-            with graph.paused():
-                future = client.send_goal_async(Locomote.Goal(cycles=1))
+            future = graph.send_goal(client, Locomote.Goal(cycles=1))  # SpunNode: paused inside
             try:
                 wait_until(future.done, 5, "the goal's answer")
             except HarnessError:
@@ -151,3 +159,25 @@ def test_goal_answers_from_another_process_are_never_dropped(graph):
         sys.setswitchinterval(before)
         graph.destroy(client)
     assert lost == 0
+
+
+def test_a_spun_node_changes_entities_under_a_flood_and_closes_once():
+    """SpunNode's methods pause internally: the crash pattern of rclpy#255, without a wrapper."""
+    spun = SpunNode("spun_node_test", thread_name="spun-test")
+    calls = []
+    try:
+        pub = spun.publisher(String, "/spun_flood", 100)
+        spun.subscription(String, "/spun_flood", lambda _m: calls.append(1), 100)
+        with flooding(pub):
+            wait_until(lambda: len(calls) > 50, 10, "the flood to reach the callback")
+            for _ in range(150):
+                sub = spun.subscription(String, "/spun_flood", lambda _m: None, 10)
+                client = spun.client(Trigger, "/spun_nothing")
+                spun.destroy(sub, client)
+            count = len(calls)
+            wait_until(lambda: len(calls) > count + 50, 10, "callbacks to go on after the changes")
+        assert spun.node.count_subscribers("/spun_flood") == 1  # every extra one destroyed
+    finally:
+        spun.close()
+        spun.close()  # twice is safe
+    assert not spun.context.ok()

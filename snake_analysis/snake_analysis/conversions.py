@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 from rclpy.serialization import deserialize_message
+from snake_common.stamps import seconds
 
 from snake_analysis.recording import (
     BodySeries,
@@ -26,7 +27,7 @@ from snake_analysis.recording import (
     RecordingError,
 )
 
-# Topic names relative to the robot namespace (DESIGN.md).
+# Topic names relative to the robot namespace (docs/design.md).
 TOPICS = ("joint_commands", "joint_states", "module_states", "head_range", "gait_state",
           "body_state")  # fmt: skip
 PARAMETERS_KEY = "snake_experiment.parameters"  # metadata.yaml custom_data key
@@ -46,7 +47,7 @@ def message_class(type_name: str):
 
 
 def stamp(msg) -> float:
-    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+    return seconds(msg.header.stamp)
 
 
 def _short(topic: str) -> str:

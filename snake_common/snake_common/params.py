@@ -1,4 +1,4 @@
-"""The parameters every snake node and tool agrees on (DESIGN.md), as pure data.
+"""The parameters every snake node and tool agrees on (docs/design.md), as pure data.
 
 One table serves the rclpy nodes (descriptors, ranges, validation), the
 command-line tools (`--param name:=value`) and the cores (typed configs), so a
@@ -9,13 +9,54 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from enum import StrEnum
 from typing import Any
 
 PRESET = float("nan")  # a friction.* value of NaN means "take it from pipe.surface"
 
 
 KIND_WORDS = {bool: "a boolean", int: "an integer", float: "a number", str: "a string"}
+
+
+class PipeShape(StrEnum):
+    RECTANGULAR = "rectangular"
+    CIRCULAR = "circular"
+
+
+class Surface(StrEnum):
+    """The surfaces of the paper's friction experiment (each a friction.* preset)."""
+
+    DRY = "dry"
+    OIL = "oil"
+    LUBRICANT = "lubricant"
+
+
+class FrictionModel(StrEnum):
+    """The friction laws of docs/paper.md: (5), (5)+(7), (4)+(5)+(7), (8)."""
+
+    COULOMB = "coulomb"
+    VISCOUS = "viscous"
+    STICTION = "stiction"
+    STRIBECK = "stribeck"
+
+
+class GaitPattern(StrEnum):
+    CONCERTINA = "concertina"
+    RECTILINEAR = "rectilinear"
+
+
+class AnchorCurve(StrEnum):
+    """The anchoring curves (9), (10)/(11) and (12)."""
+
+    TRIANGULAR = "triangular"
+    CYCLOID = "cycloid"
+    GAUSSIAN = "gaussian"
+
+
+def names(closed: type[StrEnum]) -> tuple[str, ...]:
+    """The values of a closed set, as a ParamSpec's choices (plain strings for ROS)."""
+    return tuple(member.value for member in closed)
 
 
 class ParameterError(ValueError):
@@ -117,7 +158,7 @@ ROBOT = (
     ),
 )
 PIPE = (
-    _p("pipe.shape", "rectangular", "pipe cross-section", choices=("rectangular", "circular")),
+    _p("pipe.shape", PipeShape.RECTANGULAR.value, "pipe cross-section", choices=names(PipeShape)),
     _p(
         "pipe.diameter",
         0.12,
@@ -129,12 +170,12 @@ PIPE = (
     _p("pipe.slope_deg", 0.0, "pipe axis above horizontal", "deg", min=-90.0, max=90.0),
     _p(
         "pipe.surface",
-        "dry",
+        Surface.DRY.value,
         "surface preset for the friction.* defaults",
-        choices=("dry", "oil", "lubricant"),
+        choices=names(Surface),
     ),
 )
-FRICTION_MODELS = ("coulomb", "viscous", "stiction", "stribeck")
+FRICTION_MODELS = names(FrictionModel)
 FRICTION = (
     _p(
         "friction.model",
@@ -163,12 +204,12 @@ FRICTION = (
     _p("friction.stribeck_exponent", PRESET, "k of eq. (8); NaN = preset", min=0.1, max=10.0),
 )
 GAIT = (
-    _p("gait.pattern", "concertina", "gait pattern", choices=("concertina", "rectilinear")),
+    _p("gait.pattern", GaitPattern.CONCERTINA.value, "gait pattern", choices=names(GaitPattern)),
     _p(
         "gait.anchor_curve",
-        "triangular",
+        AnchorCurve.TRIANGULAR.value,
         "anchoring curve",
-        choices=("triangular", "cycloid", "gaussian"),
+        choices=names(AnchorCurve),
     ),
     _p("gait.anchor_modules", 3, "f, anchoring modules", min=1, max=31, integer=True),
     _p(
@@ -201,6 +242,35 @@ def resolve(overrides: Mapping[str, Any], specs: Iterable[ParamSpec] = SHARED) -
     return values
 
 
+def table_default(specs: Iterable[ParamSpec], name: str) -> Any:
+    """The default of `name` in specs: a config dataclass's field default comes from here."""
+    for spec in specs:
+        if spec.name == name:
+            return spec.default
+    raise KeyError(f"no parameter {name!r} in the table")
+
+
+def check_fields(config: Any, prefix: str, specs: Iterable[ParamSpec]) -> None:
+    """Check every field f of a config dataclass as the parameter `prefix + f` of specs.
+
+    A config then holds only values its node would accept (the ranges and
+    choices are the table's); ParameterError names the parameter otherwise.
+    """
+    table = {spec.name: spec for spec in specs}
+    for f in fields(config):
+        spec = table.get(prefix + f.name)
+        if spec is None:
+            raise ParameterError(
+                f"{type(config).__name__}.{f.name}: no {prefix}{f.name} in the table"
+            )
+        spec.check(getattr(config, f.name))
+
+
+def from_table(cls, values: Mapping[str, Any], prefix: str):
+    """A dataclass whose every field f is the value of the parameter `prefix + f`."""
+    return cls(**{f.name: values[prefix + f.name] for f in fields(cls)})
+
+
 def parse_assignment(text: str) -> tuple[str, str]:
     """Split the `name:=value` form of `--param` (as ros2 run's -p takes it)."""
     name, sep, value = text.partition(":=")
@@ -210,6 +280,29 @@ def parse_assignment(text: str) -> tuple[str, str]:
 
 
 def joint_names(module_count: int) -> list[str]:
-    """rev_1..rev_{N-1} then lin_1..lin_{N-1}: the order of q in DESIGN.md."""
+    """rev_1..rev_{N-1} then lin_1..lin_{N-1}: the order of q in docs/design.md."""
     joints = range(1, module_count)
     return [f"rev_{i}" for i in joints] + [f"lin_{i}" for i in joints]
+
+
+def split_joints(q):
+    """(revolute, linear): the two blocks of a joint vector in joint_names order.
+
+    Works on lists, tuples and numpy arrays (the last axis is the joint axis).
+    """
+    array = hasattr(q, "shape")
+    size = q.shape[-1] if array else len(q)
+    if size % 2:
+        raise ValueError(f"a joint vector has two blocks of N-1, got {size} values")
+    half = size // 2
+    if array:
+        return q[..., :half], q[..., half:]
+    return q[:half], q[half:]
+
+
+def join_joints(revolute: Iterable[float], linear: Iterable[float]) -> list[float]:
+    """One joint vector in joint_names order from its revolute and linear blocks."""
+    revolute, linear = list(revolute), list(linear)
+    if len(revolute) != len(linear):
+        raise ValueError(f"{len(revolute)} revolute but {len(linear)} linear joints")
+    return revolute + linear

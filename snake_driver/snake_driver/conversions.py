@@ -6,9 +6,11 @@ import math
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from sensor_msgs.msg import JointState, Range
+from snake_common.params import join_joints
 
 from snake_driver import protocol as p
 from snake_driver.commands import JointLimits, Target, validate
+from snake_driver.health import Health, Level
 from snake_msgs.msg import ModuleState as ModuleStateMsg
 from snake_msgs.msg import ModuleStateArray
 
@@ -25,9 +27,9 @@ def joint_state(stamp, states: dict[int, p.ModuleState], limits: JointLimits) ->
     msg = JointState()
     msg.header.stamp = stamp
     msg.name = limits.names()
-    msg.position = [states[k].revolute for k in range(1, n + 1)] + [
-        states[k].linear for k in range(1, n + 1)
-    ]
+    msg.position = join_joints(
+        (states[k].revolute for k in range(1, n + 1)), (states[k].linear for k in range(1, n + 1))
+    )
     return msg
 
 
@@ -73,18 +75,20 @@ def head_range(stamp, state: p.ModuleState, fov: float, lo: float, hi: float) ->
     return msg
 
 
-LEVELS = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN, "error": DiagnosticStatus.ERROR}
+LEVELS = {
+    Level.OK: DiagnosticStatus.OK,
+    Level.WARN: DiagnosticStatus.WARN,
+    Level.ERROR: DiagnosticStatus.ERROR,
+}
 
 
-def diagnostic(
-    name: str, hardware_id: str, level: str, message: str, values: dict
-) -> DiagnosticStatus:
+def diagnostic(status: Health) -> DiagnosticStatus:
     return DiagnosticStatus(
-        level=LEVELS[level],
-        name=name,
-        message=message,
-        hardware_id=hardware_id,
-        values=[KeyValue(key=k, value=_text(v)) for k, v in values.items()],
+        level=LEVELS[status.level],
+        name=status.name,
+        message=status.message,
+        hardware_id=status.hardware_id,
+        values=[KeyValue(key=k, value=_text(v)) for k, v in status.values.items()],
     )
 
 

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from dataclasses import fields
-
 from snake_common.params import ParamSpec
+
+from snake_driver.protocol import WatchdogAction
 
 
 def _p(name, default, description, unit="", **kw) -> ParamSpec:
@@ -53,9 +53,9 @@ DRIVER = (
     ),
     _p(
         "driver.module_watchdog_action",
-        "hold",
+        WatchdogAction.HOLD.name.lower(),
         "what a module does when its watchdog expires",
-        choices=("hold", "torque_off"),
+        choices=tuple(a.name.lower() for a in WatchdogAction),
     ),
     _p(
         "driver.reconnect_period_s",
@@ -89,8 +89,3 @@ def range_check(values: dict) -> str | None:
     if values["driver.range_min"] > values["driver.range_max"]:
         return "driver.range_min must not exceed driver.range_max"
     return None
-
-
-def from_params(cls, values: dict, prefix: str):
-    """A dataclass whose every field f is the parameter `prefix + f`."""
-    return cls(**{f.name: values[prefix + f.name] for f in fields(cls)})
