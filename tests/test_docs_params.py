@@ -19,13 +19,19 @@ from snake_gait.params import ALL_SPECS as GAIT_SPECS
 from snake_sim.settings import SIM
 
 from snake_record import player_node, recorder_node
+from snake_view import live_view_node
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
 TABLE = {spec.name: spec for spec in (*SHARED, *DRIVER, *GAIT_SPECS, *SIM)}
-TABLE.update({s.name: s for s in (*recorder_node.SPECS, *player_node.SPECS)})
+TABLE.update({s.name: s for s in (*recorder_node.SPECS, *player_node.SPECS, *live_view_node.SPECS)})
 # Arrays are declared outside the ParamSpec tables: the recorder's and player's
 # string arrays, and gait_planner's gait.phase_durations (double array, unset).
-ARRAYS = {**recorder_node.ARRAYS, **player_node.ARRAYS, "gait.phase_durations": "double[]"}
+ARRAYS = {
+    **recorder_node.ARRAYS,
+    **player_node.ARRAYS,
+    **live_view_node.ARRAYS,
+    "gait.phase_durations": "double[]",
+}
 # The doc where a user looks for each table (its node's page; design.md for the shared one).
 HOME = {
     "design.md": SHARED,
@@ -33,6 +39,7 @@ HOME = {
     "kinematic_sim.md": SIM,
     "gait_planner.md": [s for s in GAIT_SPECS if s.name not in {x.name for x in SHARED}],
     "recorder.md": [*recorder_node.SPECS, *player_node.SPECS],
+    "live_view.md": live_view_node.SPECS,
 }
 UNESCAPED_BAR = re.compile(r"(?<!\\)\|")  # a cell's `a \| b` is one cell
 UNIT_WORDS = {"string", "float", "int", "bool", "string[]"}  # type words of recorder.md's rows
