@@ -66,7 +66,18 @@ def sample_messages() -> dict[str, object]:
         ),
         "sample/locomote_goal": Locomote.Goal(pattern="rectilinear", cycles=3),
         "sample/locomote_result": Locomote.Result(
-            success=True, message="3 cycles done", cycles_completed=3, distance=0.4
+            success=True,
+            message="3 cycles done",
+            cycles_completed=3,
+            predicted_distance=0.4,
+            measured_distance=0.38,
+            measured_by="body_state",
         ),
-        "sample/locomote_feedback": Locomote.Feedback(cycle=2, phase=4, distance=0.2),
+        "sample/locomote_feedback": Locomote.Feedback(
+            cycle=2,
+            phase=4,
+            predicted_distance=0.2,
+            measured_distance=0.19,
+            measured_by="body_state",
+        ),
     }

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from harness import wait_until
@@ -130,12 +132,14 @@ def test_locomote_runs_the_cycles_with_feedback_and_a_result(graph):
     result = goal.result(timeout=30.0).result
     assert result.success, result.message
     assert result.cycles_completed == 2
-    assert result.distance == pytest.approx(2 * plan.predicted_cycle_distance)
+    assert result.predicted_distance == pytest.approx(2 * plan.predicted_cycle_distance)
+    # no simulator here: nothing measured the head, and the result says so
+    assert math.isnan(result.measured_distance) and result.measured_by == ""
     seen = {(fb.cycle, fb.phase) for fb in goal.feedback}
     assert {(c, p) for c in (1, 2) for p in range(1, 6)} <= seen
     # feedback distance: the predicted advance over the cycles completed so far
     distances = sorted(
-        {round(fb.distance / plan.predicted_cycle_distance, 9) for fb in goal.feedback}
+        {round(fb.predicted_distance / plan.predicted_cycle_distance, 9) for fb in goal.feedback}
     )
     assert distances[0] == 0.0 and set(distances) <= {0.0, 1.0, 2.0} and 1.0 in distances
     phases = [(s.cycle, s.phase) for s in states if s.phase > 0]
@@ -380,6 +384,11 @@ def test_closed_loop_with_kinematic_sim_advances_eq1(graph):
     # time in a loaded run here; 1.5 s is 15 mm into the push: the 7 % short once seen).
     advance = bodies[-1].head_x - head_at(list(bodies), cycle_starts(list(gait))[1])
     assert advance == pytest.approx(2 * plan.predicted_cycle_distance, rel=0.02)
+    # the result reports that measurement beside the prediction (its own body_state
+    # samples at cycle 1's start and at the end, the robot at rest by then)
+    assert result.measured_by == "body_state"
+    assert result.measured_distance == pytest.approx(advance, abs=2e-3)
+    assert result.predicted_distance == pytest.approx(2 * plan.predicted_cycle_distance)
     goal.destroy()
 
 

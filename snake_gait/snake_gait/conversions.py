@@ -8,6 +8,7 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from sensor_msgs.msg import JointState
 
+from snake_gait.odometry import Travel
 from snake_msgs.action import Locomote
 from snake_msgs.msg import GaitState
 
@@ -56,18 +57,24 @@ def gait_state(
     return msg
 
 
-def feedback(cycle: int, phase: int, distance: float) -> Locomote.Feedback:
+def feedback(cycle: int, phase: int, predicted: float, travel: Travel) -> Locomote.Feedback:
     msg = Locomote.Feedback()
     msg.cycle = int(cycle)
     msg.phase = int(phase)
-    msg.distance = float(distance)
+    msg.predicted_distance = float(predicted)
+    msg.measured_distance = float(travel.distance)
+    msg.measured_by = travel.source
     return msg
 
 
-def result(success: bool, message: str, cycles_completed: int, distance: float) -> Locomote.Result:
+def result(
+    success: bool, message: str, cycles_completed: int, predicted: float, travel: Travel
+) -> Locomote.Result:
     msg = Locomote.Result()
     msg.success = bool(success)
     msg.message = message
     msg.cycles_completed = int(cycles_completed)
-    msg.distance = float(distance)
+    msg.predicted_distance = float(predicted)
+    msg.measured_distance = float(travel.distance)
+    msg.measured_by = travel.source
     return msg

@@ -23,7 +23,7 @@ from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import JointState, Range
 from snake_common.node_main import run_node
 from snake_common.ros_params import current, declare
 from std_srvs.srv import Trigger
@@ -31,11 +31,12 @@ from std_srvs.srv import Trigger
 from snake_common import params as shared
 from snake_gait import conversions
 from snake_gait.errors import GaitError
+from snake_gait.odometry import NOT_MEASURED, HeadOdometry
 from snake_gait.params import ALL_SPECS, NODE_SPECS
 from snake_gait.plan import GaitPlan, build_plan
 from snake_gait.sequencer import ABORTED, CANCELED, RUNNING, SUCCEEDED, Sequencer, Sequencing
 from snake_msgs.action import Locomote
-from snake_msgs.msg import GaitState
+from snake_msgs.msg import BodyState, GaitState
 
 NODE_NAME = "gait_planner"
 DEFAULT_NAMESPACE = "/snake"
@@ -92,6 +93,15 @@ class GaitPlannerNode(Node):
             qos_profile_sensor_data,
             callback_group=self._tick_group,
         )
+        # What the goal result reports as measured travel (snake_gait.odometry).
+        self._odometry = HeadOdometry()
+        for kind, topic, callback in (
+            (BodyState, "body_state", self._on_body_state),
+            (Range, "head_range", self._on_head_range),
+        ):
+            self.create_subscription(
+                kind, topic, callback, qos_profile_sensor_data, callback_group=self._tick_group
+            )
         self._action = ActionServer(
             self,
             Locomote,
@@ -217,6 +227,14 @@ class GaitPlannerNode(Node):
                 # before the first goal, hold where the robot is
                 self._hold = np.clip(self._measured, self._plan.lower, self._plan.upper)
 
+    def _on_body_state(self, msg: BodyState) -> None:
+        with self._lock:
+            self._odometry.body(msg.head_x)
+
+    def _on_head_range(self, msg: Range) -> None:
+        with self._lock:
+            self._odometry.range(msg.range, msg.min_range, msg.max_range)
+
     def _tick(self) -> None:
         now = self._now()
         stamp = self.get_clock().now().to_msg()
@@ -225,6 +243,8 @@ class GaitPlannerNode(Node):
             if run is not None:
                 step = run.step(now, self._measured)
                 q, qd = step.q, step.qd
+                if (1, 1) in step.started:
+                    self._odometry.start()
                 if step.started or run.status != RUNNING:
                     self._changed.set()
                 if run.status != RUNNING:
@@ -286,7 +306,7 @@ class GaitPlannerNode(Node):
             except (GaitError, shared.ParameterError) as exc:
                 goal_handle.abort()
                 self.get_logger().error(f"locomote refused: {exc}")
-                return conversions.result(False, f"refused: {exc}", 0, 0.0)
+                return conversions.result(False, f"refused: {exc}", 0, 0.0, NOT_MEASURED)
             self._run_pattern = pattern
             self._run = Sequencer(
                 plan,
@@ -298,6 +318,7 @@ class GaitPlannerNode(Node):
             )
             run = self._run
             self._hold_latched = True
+            self._odometry.start()  # again when cycle 1 begins: the approach is no travel
         self.get_logger().info(f"locomote: {goal.cycles} cycle(s) of {pattern}")
         reported = None
         while self.context.ok():
@@ -305,17 +326,20 @@ class GaitPlannerNode(Node):
                 if goal_handle.is_cancel_requested:
                     run.cancel("canceled by the client")
                 status, where = run.status, (run.cycle, run.phase, run.distance)
+                travel = self._odometry.travel()
             if where[0] > 0 and where != reported:
                 reported = where
-                goal_handle.publish_feedback(conversions.feedback(*where))
+                goal_handle.publish_feedback(conversions.feedback(*where, travel))
             if status != RUNNING:
                 break
             self._changed.wait(0.5)
             self._changed.clear()
         if run.status == RUNNING:
             run.cancel("gait_planner shut down", status=ABORTED)
+        with self._lock:
+            travel = self._odometry.travel()
         result = conversions.result(
-            run.status == SUCCEEDED, run.message, run.cycles_completed, run.distance
+            run.status == SUCCEEDED, run.message, run.cycles_completed, run.distance, travel
         )
         if not self.context.ok():
             return result  # shut down under us: no goal status can be sent any more
