@@ -410,12 +410,30 @@ def test_sigterm_finishes_the_bag(graph, tmp_path):
     assert len(rosbags_decode(bag)["/snake/joint_states"]) == 50
 
 
+def test_with_no_selection_the_recorder_takes_the_stacks_topics(graph, tmp_path):
+    """`recorder --ros-args -p recorder.output:=X` (the README's hand-started graph)
+    records docs/design.md's topic table in its namespace, and nothing else."""
+    bag = tmp_path / "manual"
+    stack = graph.publisher(JointState, "/snake/joint_states", RELIABLE)
+    other = graph.publisher(JointState, "/snake/not_in_the_table", RELIABLE)
+    recorder = graph.start("recorder", params={"recorder.output": str(bag)})
+    recorder.wait_for_output("recording to", timeout=20)
+    wait_subscribed(recorder, ["/snake/joint_states"])
+    wait_until(lambda: stack.get_subscription_count() >= 1, 10, "the recorder's subscription")
+    for i in range(5):
+        stack.publish(JointState(name=["seq"], position=[float(i)]))
+        other.publish(JointState(name=["seq"], position=[float(i)]))
+    status_values(graph, lambda v: v.get("messages") == "5")
+    assert recorder.stop() == 0
+    assert set(rosbags_decode(bag)) == {"/snake/joint_states"}
+    assert "subscribed to /snake/not_in_the_table" not in recorder.output()
+
+
 def test_bad_output_and_bad_parameters_exit_with_a_clear_error(graph, tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("x")
     cases = [
         ({"recorder.output": str(blocker / "bag"), "recorder.all": True}, "cannot create bag"),
-        ({"recorder.output": str(tmp_path / "b")}, "nothing to record"),
         ({"recorder.output": str(tmp_path / "c"), "recorder.all": True,
           "recorder.compression": "gzip"}, "compression"),
         ({"recorder.output": str(tmp_path / "d"), "recorder.all": True,

@@ -37,6 +37,18 @@ PROFILES = st.builds(
 )
 
 
+def test_no_selection_means_the_stack_topic_table():
+    from snake_record.selection import STACK_TOPICS, named_topics
+
+    nothing = {"recorder.topics": [], "recorder.regex": "", "recorder.all": False}
+    assert named_topics(nothing) == list(STACK_TOPICS)
+    assert "joint_commands" in STACK_TOPICS and "/clock" in STACK_TOPICS
+    # any selection of the user's replaces the default, it is never added to it
+    assert named_topics({**nothing, "recorder.regex": "/snake/.*"}) == []
+    assert named_topics({**nothing, "recorder.all": True}) == []
+    assert named_topics({**nothing, "recorder.topics": ["/a"]}) == ["/a"]
+
+
 @settings(deadline=None)  # the machine is shared: no per-example deadline
 @given(st.lists(PROFILES, max_size=4))
 def test_profiles_survive_the_channel_metadata_string(profiles):

@@ -21,13 +21,13 @@ from typing import Any
 
 from snake_common.node_args import ros_arguments
 from snake_common.params import SHARED, resolve
+from snake_record.selection import STACK_TOPICS
 
 from snake_analysis.processes import NodeProcess, ProcessError, wait_for
 
 NAMESPACE = "/snake"
-# DESIGN.md's topic table: what every bag holds.
-RECORDED = ("joint_commands", "joint_states", "module_states", "head_range", "gait_state",
-            "body_state", "markers", "/diagnostics", "/clock")  # fmt: skip
+# DESIGN.md's topic table: what every bag holds (the hand-started recorder's default too).
+RECORDED = STACK_TOPICS
 # The topics the analyses need; the gait starts once the recorder has them all.
 REQUIRED = ("joint_commands", "joint_states", "module_states", "head_range", "gait_state",
             "body_state", "/clock")  # fmt: skip

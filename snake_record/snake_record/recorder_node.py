@@ -35,7 +35,7 @@ from snake_record.loss import SequenceGaps
 from snake_record.node_support import logger, run_node
 from snake_record.qos import adapt_request_to_offers
 from snake_record.schema import DefinitionSource
-from snake_record.selection import TopicSelection
+from snake_record.selection import TopicSelection, named_topics
 
 NAME = "recorder"
 DEFAULT_NAMESPACE = "/snake"
@@ -139,7 +139,7 @@ class RecorderNode(Node):
         self.params = declare(self, SPECS, read_only=read_only)
         self.params.update(declare_string_arrays(self, ARRAYS))
         self.selection = TopicSelection(
-            topics=tuple(self.resolve_topic_name(t) for t in self.params["recorder.topics"]),
+            topics=tuple(self.resolve_topic_name(t) for t in named_topics(self.params)),
             regex=self.params["recorder.regex"],
             all=self.params["recorder.all"],
             exclude=tuple(self.resolve_topic_name(t) for t in self.params["recorder.exclude"]),

@@ -4,14 +4,42 @@ A topic is recorded when it is named in the list, or fully matches the regex, or
 then it is dropped when it is in the exclude list or fully matches the exclude regex. Hidden
 topics (a name part starting with '_', e.g. action internals) are only taken when named or when
 include_hidden is set.
+
+With no selection at all (no topics, no regex, all false) the recorder takes the stack's topic
+table of docs/design.md (STACK_TOPICS), in its namespace: `recorder &` beside a hand-started
+graph records what snake-experiment's bags hold. rosbag2 refuses an empty selection; a
+recorder of this stack has an obvious default, and a refusal behind `&` is easily missed
+while the robot is driven with no bag (docs/recorder.md).
 """
 
 from __future__ import annotations
 
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from snake_record.errors import BagConfigError
+
+# docs/design.md's topic table; relative names are resolved in the recorder's namespace.
+STACK_TOPICS = (
+    "joint_commands",
+    "joint_states",
+    "module_states",
+    "head_range",
+    "gait_state",
+    "body_state",
+    "markers",
+    "/diagnostics",
+    "/clock",
+)
+
+
+def named_topics(params: Mapping) -> list[str]:
+    """recorder.topics, or STACK_TOPICS when recorder.topics, .regex and .all select nothing."""
+    topics = list(params["recorder.topics"])
+    if topics or params["recorder.regex"] or params["recorder.all"]:
+        return topics
+    return list(STACK_TOPICS)
 
 
 def is_hidden(topic: str) -> bool:
