@@ -109,7 +109,8 @@ def test_rectilinear_summary(tmp_path):
     _figures_ok(tmp_path, s)
 
 
-def test_stability_summary(tmp_path):
+def stability_recordings() -> list[Recording]:
+    """Two conditions: level (the anchor holds) and 30 deg (it slides 10 mm)."""
     recs = []
     for slope, slide in ((0.0, 0.0), (30.0, 0.01)):
         rec = stability_run(slide)
@@ -118,7 +119,11 @@ def test_stability_summary(tmp_path):
                           "supply_voltage": 8.0, "gait.anchor_curve": "cycloid",
                           "gait.linear_protrusion": 0.05}  # fmt: skip
         recs.append(rec)
-    s = analyses.analyse("stability", recs, tmp_path)
+    return recs
+
+
+def test_stability_summary(tmp_path):
+    s = analyses.analyse("stability", stability_recordings(), tmp_path)
     conds = s["conditions"]
     assert [(c["slope_deg"], c["stable"]) for c in conds] == [(0.0, True), (30.0, False)]
     for c in conds:

@@ -2,7 +2,9 @@
 
 import json
 import math
+import os
 import signal
+import stat
 import subprocess
 
 import pytest
@@ -79,6 +81,26 @@ def test_progress_is_shown_on_stderr(locomotion_run):
     _, res = locomotion_run
     assert "cycle 1/2" in res.stderr
     assert "cycle 2/2" in res.stderr
+
+
+def test_the_run_ends_with_the_per_cycle_table_and_says_what_was_measured(locomotion_run):
+    out, res = locomotion_run
+    s = json.loads((out / "summary.json").read_text())
+    lines = res.stdout.splitlines()
+    assert lines[0].startswith("locomotion: head advance per cycle (measured from body_state")
+    (total,) = [line.split() for line in lines if line.startswith("total")]
+    assert float(total[1]) == pytest.approx(1e3 * s["total_advance_m"], abs=0.05)
+    assert float(total[2]) == pytest.approx(2e3 * eq1(), abs=0.05)
+    # the progress lines carry the planner's own measurement beside the prediction
+    assert "m measured (body_state), " in res.stderr and "done, predicted" not in res.stderr
+
+
+def test_result_files_are_readable_like_any_file_the_user_makes(locomotion_run):
+    out, _ = locomotion_run
+    mask = os.umask(0)
+    os.umask(mask)
+    for name in ["summary.json", *json.loads((out / "summary.json").read_text())["figures"]]:
+        assert stat.S_IMODE((out / name).stat().st_mode) == 0o666 & ~mask, name
 
 
 def test_analysing_the_bag_twice_gives_the_same_result(locomotion_run, tmp_path):

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # `make demo` (run inside the sourced workspace): three concertina cycles in the
-# paper's pipe through the node graph, then the per-cycle table and where things are.
+# paper's pipe through the node graph (snake-experiment ends with the per-cycle
+# table), then where things are.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 out=${DEMO_OUT:-$root/out/demo}
@@ -17,18 +18,6 @@ from pathlib import Path
 
 out = Path(sys.argv[1])
 s = json.loads((out / "summary.json").read_text())
-rows = s["cycles"]
-print()
-print(f"Concertina locomotion, {s['parameters'].get('pipe.shape', 'rectangular')} pipe "
-      f"(head travel from {s['source']}, prediction eq. (1)/(2))")
-print(f"{'cycle':>5}  {'measured [mm]':>13}  {'predicted [mm]':>14}  {'ratio':>6}")
-for r in rows:
-    ratio = "-" if r["ratio"] is None else f"{r['ratio']:.3f}"
-    print(f"{r['cycle']:>5}  {1e3 * r['head_advance_m']:>13.1f}  {1e3 * r['predicted_m']:>14.1f}"
-          f"  {ratio:>6}")
-total = "-" if s["ratio"] is None else f"{s['ratio']:.3f}"
-print(f"{'total':>5}  {1e3 * s['total_advance_m']:>13.1f}  {1e3 * s['total_predicted_m']:>14.1f}"
-      f"  {total:>6}")
 print()
 print(f"bag:     {out / s['bags'][0]}")
 print(f"summary: {out / 'summary.json'}")

@@ -151,6 +151,27 @@ def friction_samples(
     return v, force, np.full_like(v, weight), "module_states current"
 
 
+def friction_title(rec: Recording) -> str:
+    """The figure's title: the law the simulator ran, when friction.* overrode the surface's.
+
+    A bag of the real robot (no body_state) has no simulated law: the surface names it.
+    """
+    surface = str(_param(rec, "pipe.surface", "dry"))
+    base = "Friction force against velocity"
+    if rec.body is None:
+        return f"{base} ({surface} surface)"
+    from snake_sim.friction import PRESETS, law_from_params
+
+    try:
+        law = law_from_params(rec.parameters).model
+    except ValueError:  # a bag with values the simulator refuses: say what is known
+        return f"{base} ({surface} surface)"
+    preset = PRESETS[surface].model if surface in PRESETS else None
+    if law == preset:
+        return f"{base} (simulated {law} law: the {surface} surface's)"
+    return f"{base} (simulated {law} law set by friction.model on the {surface} surface)"
+
+
 def analyse_friction(recordings: Sequence[Recording], out: Path, criterion: str = "bic") -> dict:
     vs, fs, ns, sources = [], [], [], set()
     for rec in recordings:
@@ -169,11 +190,11 @@ def analyse_friction(recordings: Sequence[Recording], out: Path, criterion: str 
     summary["force_source"] = sorted(sources)
     summary["normal_force_N"] = float(np.median(n[moving]))
     summary["samples"] = int(moving.sum())
-    fig = plots.friction_fits(
+    figure = plots.friction_fits_figure(
         v[moving], f[moving], float(np.median(n[moving])), result.fits, result.best.model,
-        out / "friction_fits.png",
-        title=f"Friction force against velocity ({_param(recordings[0], 'pipe.surface', 'dry')})",
+        title=friction_title(recordings[0]),
     )  # fmt: skip
+    fig = plots.save(figure, out / "friction_fits.png")
     summary["figures"] = [fig.name]
     return summary
 

@@ -20,7 +20,7 @@ from pathlib import Path
 from snake_common.domains import NoFreeDomainError, claim_domain_id
 from snake_common.params import ParameterError, joint_names, parse_assignment, resolve
 
-from snake_analysis import analyses, experiments
+from snake_analysis import analyses, experiments, report
 from snake_analysis.processes import ProcessError
 from snake_analysis.recording import RecordingError
 from snake_analysis.results import write_summary
@@ -103,11 +103,14 @@ def user_params(assignments: Sequence[str]) -> dict:
 def _locomote_drive(pattern: str, cycles: int, label: str, progress: Progress, timeout: float):
     def drive(client, abort, check):
         def feedback(fb):
-            progress.status(label, f"cycle {fb.cycle}/{cycles} phase {fb.phase}"
-                            f"  ({fb.distance:.3f} m done, predicted)")  # fmt: skip
+            progress.status(label, f"cycle {fb.cycle}/{cycles} phase {fb.phase}: "
+                            + report.advance(fb.predicted_distance, fb.measured_distance,
+                                             fb.measured_by, fb.cycle - 1))  # fmt: skip
 
         result = client.locomote(pattern, cycles, timeout, abort, feedback, check)
-        progress.status(label, f"{result.cycles_completed} cycles done")
+        progress.status(label, f"{result.cycles_completed} cycles done: "
+                        + report.advance(result.predicted_distance, result.measured_distance,
+                                         result.measured_by))  # fmt: skip
 
     return drive
 
@@ -361,6 +364,7 @@ def experiment_main(argv: Sequence[str] | None = None) -> int:
     print(f"{prog}: {args.kind}: summary {out / 'summary.json'}", file=sys.stderr)
     for name in summary.get("figures", []):
         print(f"{prog}: figure {out / name}", file=sys.stderr)
+    report.show(summary)
     if failed:
         first = failed[0]
         return _fail(prog, f"{len(failed)} of {len(runs)} conditions failed (errors in "
@@ -378,7 +382,7 @@ def analyze_main(argv: Sequence[str] | None = None) -> int:
         for b in args.bags:
             if not b.exists():
                 raise RecordingError(f"no bag at {b}")
-        _analyse(args.kind, args.bags, out, args)
+        summary = _analyse(args.kind, args.bags, out, args)
     except UsageError as exc:
         return _fail(prog, exc, EXIT_USAGE)
     except KeyboardInterrupt:
@@ -386,6 +390,7 @@ def analyze_main(argv: Sequence[str] | None = None) -> int:
     except (RecordingError, OSError, ValueError) as exc:
         return _fail(prog, exc)
     print(f"{prog}: {args.kind}: summary {out / 'summary.json'}", file=sys.stderr)
+    report.show(summary)
     return EXIT_OK
 
 

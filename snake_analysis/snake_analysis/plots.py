@@ -48,7 +48,8 @@ def _figure(width=6.4, height=4.0, rows=1, cols=1, **kw):
     return fig, axes
 
 
-def _save(fig: Figure, path: Path) -> Path:
+def save(fig: Figure, path: Path) -> Path:
+    """Write a figure made here as PNG; its path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with matplotlib.rc_context(STYLE):
@@ -74,14 +75,24 @@ def _phase_spans(gait: GaitSeries):
 
 
 def _mark_phases(ax, gait: GaitSeries | None, label=True):
+    """Phase bands: a colour per phase, a line at every boundary and the phase number on
+    every band wide enough to carry it (short phases are a sliver at any useful scale)."""
     if gait is None:
         return
+    spans = _phase_spans(gait)
+    if not spans:
+        return
+    total = max(spans[-1][1] - spans[0][0], 1e-9)
     seen = set()
-    for t0, t1, cycle, phase in _phase_spans(gait):
+    for t0, t1, cycle, phase in spans:
         colour = PHASE_COLOURS[(phase - 1) % len(PHASE_COLOURS)]
         name = f"phase {phase}" if label and phase not in seen else None
         seen.add(phase)
-        ax.axvspan(t0, t1, color=colour, alpha=0.12, lw=0, label=name)
+        ax.axvspan(t0, t1, color=colour, alpha=0.22, lw=0, label=name)
+        ax.axvline(t0, color=colour, lw=0.8, alpha=0.9)
+        if (t1 - t0) / total > 0.025:
+            ax.text((t0 + t1) / 2, 0.9, str(phase), transform=ax.get_xaxis_transform(),
+                    ha="center", va="top", fontsize=7, color="0.25")  # fmt: skip
         if phase == 1:
             ax.axvline(t0, color="0.3", lw=0.6, ls=":")
             ax.text(
@@ -96,47 +107,127 @@ def _mark_phases(ax, gait: GaitSeries | None, label=True):
             )
 
 
-def joint_time_courses(rec: Recording, path: Path) -> Path:
-    """Revolute and linear joints against time, phases shaded."""
+def _joint_label(names: Sequence[str]) -> str:
+    """['lin_1', 'lin_2', 'lin_3', 'lin_5'] -> 'lin_1-3, lin_5'."""
+    parts, run = [], []
+    for name in names:
+        prefix, _, number = name.rpartition("_")
+        if run and prefix == run[-1][0] and number.isdigit() and int(number) == run[-1][1] + 1:
+            run.append((prefix, int(number)))
+            continue
+        if run:
+            parts.append(run)
+        run = [(prefix, int(number))] if number.isdigit() else [(name, -10)]
+    if run:
+        parts.append(run)
+    text = []
+    for r in parts:
+        if r[0][1] == -10:
+            text.append(r[0][0])
+        elif len(r) == 1:
+            text.append(f"{r[0][0]}_{r[0][1]}")
+        else:
+            text.append(f"{r[0][0]}_{r[0][1]}-{r[-1][1]}")
+    return ", ".join(text)
+
+
+LINE_REL = 0.01  # a 1.1 pt line on a panel about 160 pt high covers about 1 % of its range
+SHARED_FRACTION = 0.99  # two curves are one line when within LINE_REL this much of the time
+
+
+def distinct_curves(
+    names: Sequence[str],
+    values: np.ndarray,
+    rel_tol: float = LINE_REL,
+    fraction: float = SHARED_FRACTION,
+):
+    """Joints whose curves lie on top of each other, drawn (and labelled) once.
+
+    values: (samples, joints), the samples shown. Two curves are one line when they are
+    within rel_tol of the panel's range (about a line width) for `fraction` of the
+    samples: in concertina the joints move in groups, and seven legend entries for three
+    visible lines mislead; a brief departure (a settling anchor) is not a line of its own.
+    Returns [(label, column)] in the order of the first joint of each group.
+    """
+    values = np.asarray(values, dtype=float)
+    if values.ndim != 2 or values.shape[1] != len(names):
+        raise ValueError("values must be (samples, len(names))")
+    finite = values[np.isfinite(values)]
+    span = float(np.ptp(finite)) if finite.size else 0.0
+    tol = max(rel_tol * span, 1e-12)
+    groups: list[list[int]] = []
+    for j in range(len(names)):
+        for g in groups:
+            diff = np.abs(values[:, j] - values[:, g[0]])
+            if np.mean(np.isnan(diff) | (diff <= tol)) >= fraction:
+                g.append(j)
+                break
+        else:
+            groups.append([j])
+    return [(_joint_label([names[j] for j in g]), g[0]) for g in groups]
+
+
+def joint_time_courses_figure(rec: Recording) -> Figure:
+    """Revolute and linear joints against time, phases shaded (one band colour a phase)."""
     joints: JointSeries | None = rec.joint_states or rec.joint_commands
     fig, axes = _figure(8.0, 5.4, rows=2, sharex=True)
     ax_rev, ax_lin = axes[0, 0], axes[1, 0]
+    spans = _phase_spans(rec.gait) if rec.gait is not None else []
+    window = (spans[0][0] - 0.5, spans[-1][1] + 0.5) if spans else None
     if joints is not None:
         t = joints.t
-        for i, name in enumerate(joints.names):
-            y = joints.position[:, i]
-            if name.startswith("rev_"):
-                ax_rev.plot(t, np.degrees(y), lw=1.0, label=name)
-            elif name.startswith("lin_"):
-                ax_lin.plot(t, 1e3 * y, lw=1.0, label=name)
+        shown = (t >= window[0]) & (t <= window[1]) if window else np.ones(t.size, bool)
+        for ax, prefix, scale in ((ax_rev, "rev_", 180.0 / math.pi), (ax_lin, "lin_", 1e3)):
+            cols = [i for i, name in enumerate(joints.names) if name.startswith(prefix)]
+            names = [joints.names[i] for i in cols]
+            y = scale * joints.position[:, cols]
+            for label, k in distinct_curves(names, y[shown] if shown.any() else y):
+                ax.plot(t, y[:, k], lw=1.1, label=label)
     for ax in (ax_rev, ax_lin):
         _mark_phases(ax, rec.gait, label=ax is ax_lin)
     src = "joint_states" if rec.joint_states is not None else "joint_commands"
     ax_rev.set_ylabel("revolute joint [deg]")
     ax_lin.set_ylabel("linear joint [mm]")
     ax_lin.set_xlabel("time [s]")
-    ax_rev.set_title(f"Joint time courses ({src}), phases shaded")
-    spans = _phase_spans(rec.gait) if rec.gait is not None else []
-    if spans:
-        ax_lin.set_xlim(spans[0][0] - 0.5, spans[-1][1] + 0.5)
+    ax_rev.set_title(f"Joint time courses ({src}); joints on one line share it")
+    if window:
+        ax_lin.set_xlim(*window)
     for ax in (ax_rev, ax_lin):
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False)
-    return _save(fig, path)
+    return fig
 
 
-def head_travel(
-    t: np.ndarray, travel: np.ndarray, cycles: Sequence[dict], path: Path, source: str
-) -> Path:
-    """Head travel against the per-cycle prediction (a staircase at cycle ends)."""
+def joint_time_courses(rec: Recording, path: Path) -> Path:
+    return save(joint_time_courses_figure(rec), path)
+
+
+def head_travel_figure(
+    t: np.ndarray, travel: np.ndarray, cycles: Sequence[dict], source: str
+) -> Figure:
+    """Head travel from the start of cycle 1 to the end of the last, against the prediction.
+
+    The curve is zeroed where the table's first cycle starts and stops where its last one
+    ends, so it starts at 0 and ends at the table's total (the approach before cycle 1
+    and the hold after the last are not travel of the gait).
+    """
     fig, axes = _figure(6.4, 3.8)
     ax = axes[0, 0]
-    t0 = t[0] if len(t) else 0.0
-    ax.plot(t - t0, 1e3 * travel, color="#4c72b0", lw=1.2, label=f"measured ({source})")
+    t = np.asarray(t, dtype=float)
+    travel = np.asarray(travel, dtype=float)
+    if cycles and t.size:
+        t_a, t_b = float(cycles[0]["t_start"]), float(cycles[-1]["t_end"])
+        inside = (t > t_a) & (t < t_b)
+        tt = np.concatenate([[t_a], t[inside], [t_b]])
+        yy = np.interp(tt, t, travel) - float(np.interp(t_a, t, travel))
+        t0 = t_a
+    else:
+        tt, yy = t, travel - (travel[0] if travel.size else 0.0)
+        t0 = t[0] if t.size else 0.0
+    ax.plot(tt - t0, 1e3 * yy, color="#4c72b0", lw=1.2, label=f"measured ({source})")
     if cycles:
-        base = float(np.interp(cycles[0]["t_start"], t, travel))
         ends = np.asarray([cycles[0]["t_start"]] + [c["t_end"] for c in cycles]) - t0
-        predicted = base + np.concatenate([[0.0], np.cumsum([c["predicted_m"] for c in cycles])])
-        measured = base + np.concatenate([[0.0], np.cumsum([c["head_advance_m"] for c in cycles])])
+        predicted = np.concatenate([[0.0], np.cumsum([c["predicted_m"] for c in cycles])])
+        measured = np.concatenate([[0.0], np.cumsum([c["head_advance_m"] for c in cycles])])
         ax.plot(ends, 1e3 * predicted, "s--", color="#c44e52", ms=4, lw=1.0,
                 label="predicted at cycle ends, eq. (1)/(2)")  # fmt: skip
         ax.plot(ends, 1e3 * measured, "o", color="#4c72b0", ms=4, label="measured at cycle ends")
@@ -144,11 +235,19 @@ def head_travel(
             ax.axvline(x, color="0.6", lw=0.5, ls=":")
             ax.text(x, 0.02, f"{c['cycle']}", transform=ax.get_xaxis_transform(), ha="right",
                     fontsize=7, color="0.4")  # fmt: skip
-    ax.set_xlabel("time [s]")
+        ax.set_xlabel("time since cycle 1 started [s]")
+    else:
+        ax.set_xlabel("time [s]")
     ax.set_ylabel("head travel [mm]")
     ax.set_title("Head travel against the prediction")
     ax.legend(loc="upper left")
-    return _save(fig, path)
+    return fig
+
+
+def head_travel(
+    t: np.ndarray, travel: np.ndarray, cycles: Sequence[dict], path: Path, source: str
+) -> Path:
+    return save(head_travel_figure(t, travel, cycles, source), path)
 
 
 def _module_outline(x, y, heading, length, width):
@@ -218,18 +317,17 @@ def body_snapshots(
         ax.grid(False)
     axes[-1, 0].set_xlabel("x along the pipe [m]")
     axes[0, 0].set_title(f"Body in the pipe through cycle {cycle} (red: anchored)")
-    return _save(fig, path)
+    return save(fig, path)
 
 
-def friction_fits(
+def friction_fits_figure(
     velocity: np.ndarray,
     force_n: np.ndarray,
     normal_force: float,
     fits: Sequence[fr.Fit],
     best: str,
-    path: Path,
     title: str = "Friction force against velocity",
-) -> Path:
+) -> Figure:
     fig, axes = _figure(6.4, 4.2)
     ax = axes[0, 0]
     ax.plot(
@@ -256,7 +354,7 @@ def friction_fits(
     ax.set_ylabel("friction force [N]")
     ax.set_title(title)
     ax.legend(loc="upper left")
-    return _save(fig, path)
+    return fig
 
 
 def travel_per_surface(
@@ -277,7 +375,7 @@ def travel_per_surface(
     ax.set_ylabel("head travel [mm]")
     ax.set_title("Rectilinear locomotion: head travel per surface")
     ax.legend(loc="upper left")
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def stability_matrix(conditions: Sequence[dict], path: Path) -> Path:
@@ -311,7 +409,7 @@ def stability_matrix(conditions: Sequence[dict], path: Path) -> Path:
         "green: stable, red: failed, white: not analysed; numbers: max anchor displacement [mm]",
         fontsize=7,
     )
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def displacement_traces(
@@ -333,4 +431,4 @@ def displacement_traces(
     ax.set_ylabel("anchored module displacement [mm]")
     ax.set_title(title)
     ax.legend(fontsize=7, ncol=2)
-    return _save(fig, path)
+    return save(fig, path)

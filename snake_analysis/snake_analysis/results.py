@@ -35,6 +35,20 @@ def plain(value: Any) -> Any:
     return value
 
 
+def _umask() -> int:
+    """The process umask; from /proc on Linux, as os.umask can only read it by setting it
+    (a race with threads creating files meanwhile)."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    except OSError:
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def write_summary(out_dir: Path, summary: dict) -> Path:
     """DIR/summary.json, replaced in one rename so a reader never sees half a file."""
     out_dir = Path(out_dir)
@@ -43,6 +57,9 @@ def write_summary(out_dir: Path, summary: dict) -> Path:
     path = out_dir / SUMMARY_FILE
     fd, tmp = tempfile.mkstemp(dir=out_dir, prefix=".summary.", suffix=".json")
     try:
+        # mkstemp makes the file 0600; a result is meant to be shared like any file
+        # the user creates (0644 under the usual umask 022)
+        os.fchmod(fd, 0o666 & ~_umask())
         with os.fdopen(fd, "w") as f:
             f.write(text)
         os.replace(tmp, path)
