@@ -1,10 +1,13 @@
-"""README.md's laptop commands run as written, so the docs cannot drift from the code.
+"""The laptop commands of README.md and docs/ run as written, so the docs cannot drift.
 
-The README's shell blocks are fenced ```bash; a block preceded by
-`<!-- doc-test: skip (reason) -->` is not for the laptop (robot PC, docker, the test suite
-itself). The rest run in order, as one user in one terminal would type them: each block in
-its own bash, after the environment lines (`. file`, `source file`, `export ...`) of the
-blocks before it. They run in a scratch directory holding links to the repository's
+Shell blocks are fenced ```bash; a marker comment on the line before a block says how:
+`<!-- doc-test: skip (reason) -->` not for the laptop (robot PC, docker, the test suite
+itself); `<!-- doc-test: until "regex" -->` a long-running node: its first seconds, until
+its output matches, then SIGINT (Ctrl-C) to everything the block started, and each must
+exit 0. Unmarked blocks run to their end. A file's blocks run in order, as one user in one
+terminal would type them: each block in its own bash, after `. ros2_ws/setup.sh` (docs/
+pages assume that shell; the README sources it in its own block) and the environment lines
+(`. file`, `source file`, `export ...`) of the blocks before it. They run in a scratch directory holding links to the repository's
 entries (not its out/), so the README's fixed output paths start empty, on this test
 session's own ROS_DOMAIN_ID (conftest.py). Whatever a block leaves running in the
 background (the hand-started graph) is stopped with SIGINT, as Ctrl-C would, and must
@@ -16,8 +19,10 @@ from __future__ import annotations
 import math
 import os
 import re
+import signal
 import subprocess
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -36,12 +41,15 @@ ENVIRONMENT = re.compile(r"^\s*(\.|source|export)\s")
 STOP_JOBS = """
 __jobs=$(jobs -p)
 if [ -n "$__jobs" ]; then
-    kill -INT $__jobs
+    kill -INT $__jobs 2>/dev/null || true
     for __pid in $__jobs; do
         wait "$__pid" || { echo "doc-test: background job $__pid exited with $?" >&2; exit 97; }
     done
 fi
 """
+UNTIL = re.compile(r'until "(?P<pattern>.+)"')
+UNTIL_TIMEOUT_S = 60.0
+DOC_PAGES = sorted((REPO / "docs").glob("*.md"))
 
 
 @dataclass(frozen=True)
@@ -54,6 +62,11 @@ class Block:
     @property
     def laptop(self) -> bool:
         return self.lang in SHELL and not self.marker.startswith("skip")
+
+    @property
+    def until(self) -> str | None:
+        m = UNTIL.fullmatch(self.marker)
+        return m["pattern"] if m else None
 
 
 def blocks(path: Path) -> list[Block]:
@@ -99,32 +112,52 @@ def scratch_checkout(tmp: Path) -> Path:
     return work
 
 
-@pytest.mark.integration
-def test_the_readmes_laptop_commands_run_as_written(tmp_path):
-    work = scratch_checkout(tmp_path)
-    env = dict(os.environ, PYTHONUNBUFFERED="1")  # ROS_DOMAIN_ID: this session's (conftest)
-    environment: list[str] = []
+def run_block(block: Block, environment: list[str], cwd: Path, where: str) -> str:
+    """Run one block as doc-test's marker says; its output (stdout + stderr)."""
+    script = "set -eo pipefail\n" + "\n".join(environment) + "\n" + block.body + STOP_JOBS
+    log = cwd / f".doc-test-{block.line}.log"
+    with log.open("w") as out:
+        proc = subprocess.Popen(["bash", "-c", script], cwd=cwd, env=dict(os.environ,
+                                PYTHONUNBUFFERED="1", RCUTILS_LOGGING_BUFFERED_STREAM="0"), stdout=out, stderr=subprocess.STDOUT,
+                                start_new_session=True)  # fmt: skip
+    try:
+        if block.until is not None:
+            pattern = re.compile(block.until)
+            deadline = time.monotonic() + UNTIL_TIMEOUT_S
+            while not pattern.search(log.read_text()) and proc.poll() is None:
+                assert time.monotonic() < deadline, f"{where}: no {block.until!r} within " \
+                    f"{UNTIL_TIMEOUT_S:g} s:\n{log.read_text()[-4000:]}"  # fmt: skip
+                time.sleep(0.1)
+            assert pattern.search(log.read_text()), f"{where}: ended before {block.until!r}"
+            os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C: to every process of the block
+        proc.wait(timeout=900)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    output = log.read_text()
+    context = f"{where}:\n{block.body}\n--- output\n{output[-6000:]}"
+    assert proc.returncode == 0, context
+    assert "Traceback" not in output, context
+    return output
+
+
+def run_file(path: Path, cwd: Path, environment: list[str]) -> int:
+    """Every laptop block of one file, in order; the number run."""
     ran = 0
-    for block in blocks(README):
+    for block in blocks(path):
         if not block.laptop:
             continue
-        script = "set -eo pipefail\n" + "\n".join(environment) + "\n" + block.body + STOP_JOBS
-        res = subprocess.run(
-            ["bash", "-c", script],
-            cwd=work,
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=900,
-            start_new_session=True,
-        )
-        where = f"README.md:{block.line}:\n{block.body}\n--- stdout\n{res.stdout[-3000:]}"
-        where += f"\n--- stderr\n{res.stderr[-5000:]}"
-        assert res.returncode == 0, where
-        assert "Traceback" not in res.stdout + res.stderr, where
+        run_block(block, environment, cwd, f"{path.relative_to(REPO)}:{block.line}")
         environment += [ln for ln in block.body.splitlines() if ENVIRONMENT.match(ln)]
         ran += 1
-    assert ran >= 3
+    return ran
+
+
+@pytest.mark.integration
+def test_the_readmes_laptop_commands_run_as_written(tmp_path):
+    work = scratch_checkout(tmp_path)  # ROS_DOMAIN_ID: this session's (conftest)
+    assert run_file(README, work, []) >= 3
     # what the blocks promised is there: the experiment's table, the hand-started bag
     assert (work / "out" / "run1" / "summary.json").exists()
     assert (work / "out" / "again" / "summary.json").exists()
@@ -132,6 +165,25 @@ def test_the_readmes_laptop_commands_run_as_written(tmp_path):
         counts = {c.topic: c.msgcount for c in reader.connections}
     for topic in ("/snake/joint_commands", "/snake/joint_states", "/snake/gait_state"):
         assert counts.get(topic, 0) > 0, counts
+
+
+def test_doc_markers_are_known_and_docs_have_laptop_blocks():
+    for page in [README, *DOC_PAGES]:
+        for b in blocks(page):
+            assert b.marker == "" or b.until or re.fullmatch(r"skip \(.+\)", b.marker), (
+                f"{page.name}:{b.line}: unknown doc-test marker {b.marker!r}"
+            )
+    pages = {p.name for p in DOC_PAGES if any(b.laptop for b in blocks(p))}
+    assert {"recorder.md", "kinematic_sim.md", "bus_driver.md"} <= pages
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize(
+    "page", [p for p in DOC_PAGES if any(b.laptop for b in blocks(p))], ids=lambda p: p.name
+)
+def test_the_laptop_commands_of_docs_pages_run_as_written(tmp_path, page):
+    work = scratch_checkout(tmp_path)
+    assert run_file(page, work, [". ros2_ws/setup.sh"]) >= 1
 
 
 def eq1(L=0.13, d=0.12, w=0.08, lp=0.05):
