@@ -423,9 +423,10 @@ def test_with_no_selection_the_recorder_takes_the_stacks_topics(graph, tmp_path)
     for i in range(5):
         stack.publish(JointState(name=["seq"], position=[float(i)]))
         other.publish(JointState(name=["seq"], position=[float(i)]))
-    status_values(graph, lambda v: v.get("messages") == "5")
+    status_values(graph, lambda v: v.get("/snake/joint_states messages") == "5")
     assert recorder.stop() == 0
-    assert set(rosbags_decode(bag)) == {"/snake/joint_states"}
+    # its own status on /diagnostics is in the table too
+    assert set(rosbags_decode(bag)) == {"/snake/joint_states", "/diagnostics"}
     assert "subscribed to /snake/not_in_the_table" not in recorder.output()
 
 
