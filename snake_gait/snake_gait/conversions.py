@@ -6,11 +6,12 @@ from collections.abc import Sequence
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from sensor_msgs.msg import JointState
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState, Range
 
 from snake_gait.odometry import Travel
 from snake_msgs.action import Locomote
-from snake_msgs.msg import GaitState
+from snake_msgs.msg import BodyState, GaitState
 
 
 def joint_command(names: Sequence[str], q: np.ndarray, qd: np.ndarray, stamp: Time) -> JointState:
@@ -31,6 +32,17 @@ def measured_positions(msg: JointState, names: Sequence[str]) -> np.ndarray:
         if i is not None and i < len(msg.position):
             out[j] = msg.position[i]
     return out
+
+
+def head_x(raw: bytes) -> float:
+    """body_state's head_x from the serialized message."""
+    return float(deserialize_message(raw, BodyState).head_x)
+
+
+def range_reading(raw: bytes) -> tuple[float, float, float]:
+    """(range, min_range, max_range) of a serialized head_range message."""
+    msg = deserialize_message(raw, Range)
+    return float(msg.range), float(msg.min_range), float(msg.max_range)
 
 
 def gait_state(

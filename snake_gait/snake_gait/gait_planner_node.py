@@ -93,15 +93,18 @@ class GaitPlannerNode(Node):
             qos_profile_sensor_data,
             callback_group=self._tick_group,
         )
-        # What the goal result reports as measured travel (snake_gait.odometry).
+        # What the goal result reports as measured travel (snake_gait.odometry). Raw: the
+        # sim publishes body_state at every step; only a goal's start and its reports read it.
         self._odometry = HeadOdometry()
+        self._body: bytes | None = None
         for kind, topic, callback in (
             (BodyState, "body_state", self._on_body_state),
             (Range, "head_range", self._on_head_range),
         ):
             self.create_subscription(
-                kind, topic, callback, qos_profile_sensor_data, callback_group=self._tick_group
-            )
+                kind, topic, callback, qos_profile_sensor_data,
+                callback_group=self._tick_group, raw=True,
+            )  # fmt: skip
         self._action = ActionServer(
             self,
             Locomote,
@@ -227,13 +230,19 @@ class GaitPlannerNode(Node):
                 # before the first goal, hold where the robot is
                 self._hold = np.clip(self._measured, self._plan.lower, self._plan.upper)
 
-    def _on_body_state(self, msg: BodyState) -> None:
-        with self._lock:
-            self._odometry.body(msg.head_x)
+    def _on_body_state(self, raw: bytes) -> None:
+        self._body = raw  # read by _odometry_now()
 
-    def _on_head_range(self, msg: Range) -> None:
+    def _on_head_range(self, raw: bytes) -> None:
+        reading = conversions.range_reading(raw)
         with self._lock:
-            self._odometry.range(msg.range, msg.min_range, msg.max_range)
+            self._odometry.range(*reading)
+
+    def _odometry_now(self) -> HeadOdometry:
+        """The odometry with the latest body_state in it (call with the lock held)."""
+        if self._body is not None:
+            self._odometry.body(conversions.head_x(self._body))
+        return self._odometry
 
     def _tick(self) -> None:
         now = self._now()
@@ -244,7 +253,7 @@ class GaitPlannerNode(Node):
                 step = run.step(now, self._measured)
                 q, qd = step.q, step.qd
                 if (1, 1) in step.started:
-                    self._odometry.start()
+                    self._odometry_now().start()
                 if step.started or run.status != RUNNING:
                     self._changed.set()
                 if run.status != RUNNING:
@@ -318,7 +327,7 @@ class GaitPlannerNode(Node):
             )
             run = self._run
             self._hold_latched = True
-            self._odometry.start()  # again when cycle 1 begins: the approach is no travel
+            self._odometry_now().start()  # again when cycle 1 begins: the approach is no travel
         self.get_logger().info(f"locomote: {goal.cycles} cycle(s) of {pattern}")
         reported = None
         while self.context.ok():
@@ -326,7 +335,7 @@ class GaitPlannerNode(Node):
                 if goal_handle.is_cancel_requested:
                     run.cancel("canceled by the client")
                 status, where = run.status, (run.cycle, run.phase, run.distance)
-                travel = self._odometry.travel()
+                travel = self._odometry_now().travel()
             if where[0] > 0 and where != reported:
                 reported = where
                 goal_handle.publish_feedback(conversions.feedback(*where, travel))
@@ -337,7 +346,7 @@ class GaitPlannerNode(Node):
         if run.status == RUNNING:
             run.cancel("gait_planner shut down", status=ABORTED)
         with self._lock:
-            travel = self._odometry.travel()
+            travel = self._odometry_now().travel()
         result = conversions.result(
             run.status == SUCCEEDED, run.message, run.cycles_completed, run.distance, travel
         )
