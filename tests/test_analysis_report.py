@@ -65,6 +65,21 @@ def test_stability_matrix_as_text(tmp_path):
     assert lines[3].split() == ["rectangular", "30", "deg", "FAIL", "10.0"]
 
 
+def test_rectilinear_one_row_per_surface(tmp_path):
+    recs = []
+    for surface, adv in (("dry", 0.08), ("oil", 0.06)):
+        gait, body, _ = locomotion_run([adv] * 3, backslide=0.002)
+        recs.append(Recording(name=f"bag_{surface}", gait=gait, body=body,
+                              parameters={"pipe.surface": surface}))  # fmt: skip
+    text = report.text(analyses.analyse("rectilinear", recs, tmp_path))
+    for surface, adv in (("dry", 0.08), ("oil", 0.06)):
+        (row,) = rows(text, surface)
+        assert row[1] == "3"
+        assert float(row[2]) == pytest.approx(3e3 * adv, abs=0.05)
+        assert float(row[3]) == pytest.approx(3e3 * DELTA, abs=0.05)
+        assert float(row[5]) == pytest.approx(2.0, abs=0.05)  # the 2 mm slide back
+
+
 def test_progress_wording_says_measured_or_not():
     assert report.advance(0.113, 0.108, "body_state") == (
         "head 0.108 m measured (body_state), 0.113 m predicted"

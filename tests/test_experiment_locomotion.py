@@ -106,8 +106,9 @@ def test_result_files_are_readable_like_any_file_the_user_makes(locomotion_run):
 def test_analysing_the_bag_twice_gives_the_same_result(locomotion_run, tmp_path):
     out, _ = locomotion_run
     bag = out / "bag"
-    run("snake-analyze", "locomotion", str(bag), "--out", str(tmp_path / "a"))
+    first = run("snake-analyze", "locomotion", str(bag), "--out", str(tmp_path / "a"))
     run("snake-analyze", "locomotion", str(bag), "--out", str(tmp_path / "b"))
+    assert first.stdout == locomotion_run[1].stdout  # the same table as the experiment's
     a = (tmp_path / "a" / "summary.json").read_text()
     assert a == (tmp_path / "b" / "summary.json").read_text()
     # ... and the same as the experiment's own analysis, parameters included.
