@@ -20,6 +20,13 @@ def line(ax, label):
     return found.get_xdata(), found.get_ydata()
 
 
+def assert_title_fits(fig):
+    """The title is drawn whole inside the figure (not cut off at its edges)."""
+    fig.canvas.draw()
+    box = fig.axes[0].title.get_window_extent()
+    assert box.x0 >= 0 and box.x1 <= fig.bbox.width, (box, fig.bbox.width)
+
+
 def with_approach(advances, back=0.018):
     """A run whose approach (before cycle 1) moves the head back by `back` m, as the
     gait's approach phase did in the issue's run (the curve started at -18 mm)."""
@@ -50,6 +57,7 @@ def test_head_travel_starts_at_0_and_ends_at_the_tables_total():
     assert predicted[-1] == pytest.approx(1e3 * summary["total_predicted_m"])
     _, ends = line(fig.axes[0], "measured at cycle ends")
     assert ends[-1] == pytest.approx(y[-1])
+    assert_title_fits(fig)
 
 
 def concertina_joints(t):
@@ -81,6 +89,7 @@ def test_joint_legends_name_each_visible_curve_once_and_phases_are_bands():
     assert all(p.get_alpha() >= 0.2 for p in lin.patches)  # bands that read on a screen
     numbers = [tx.get_text() for tx in lin.texts if tx.get_text().isdigit()]
     assert numbers == [str(p) for _ in range(2) for p in range(1, 6)]  # each band says its phase
+    assert_title_fits(fig)
     phase_labels = [
         x for x in (tx.get_text() for tx in lin.get_legend().get_texts()) if "phase" in x
     ]
@@ -100,7 +109,8 @@ def test_friction_figure_is_titled_by_the_simulated_law(tmp_path, params, law, o
     rec = friction_recording("coulomb", TRUTH["coulomb"])
     rec.parameters.update({"pipe.surface": "dry", **params})
     title = analyses.friction_title(rec)
-    assert f"simulated {law} law" in title and ("friction.model" in title) == overridden
+    assert f"dry surface, simulated {law} law" in title
+    assert ("friction.model" in title) == overridden
     summary = analyses.analyse("friction", [rec], tmp_path)
     assert summary["figures"] == ["friction_fits.png"]
     from snake_analysis import friction as fr
@@ -109,6 +119,7 @@ def test_friction_figure_is_titled_by_the_simulated_law(tmp_path, params, law, o
     fits = fr.fit_all(v, 0.4 * np.sign(v) * 2.66, 2.66)
     fig = plots.friction_fits_figure(v, 0.4 * np.sign(v) * 2.66, 2.66, fits, "coulomb", title)
     assert fig.axes[0].get_title() == title
+    assert_title_fits(fig)
 
 
 def test_a_robot_bag_is_titled_by_its_surface():

@@ -167,9 +167,8 @@ def friction_title(rec: Recording) -> str:
     except ValueError:  # a bag with values the simulator refuses: say what is known
         return f"{base} ({surface} surface)"
     preset = PRESETS[surface].model if surface in PRESETS else None
-    if law == preset:
-        return f"{base} (simulated {law} law: the {surface} surface's)"
-    return f"{base} (simulated {law} law set by friction.model on the {surface} surface)"
+    why = "the surface's preset" if law == preset else "set by friction.model"
+    return f"{base}\n{surface} surface, simulated {law} law ({why})"
 
 
 def analyse_friction(recordings: Sequence[Recording], out: Path, criterion: str = "bic") -> dict:
