@@ -8,21 +8,23 @@ phase sequencing. Action locomote (snake_msgs/action/Locomote), service stop
 (std_srvs/Trigger). Parameters: DESIGN.md's robot.*, pipe.*, gait.* plus
 snake_gait.params (docs/gait_planner.md). Runs on the node clock, so
 use_sim_time works.
+
+One thread: a single-threaded executor runs every callback, and a goal's
+execute callback is a coroutine that waits for the tick instead of holding a
+thread (why not rclpy's MultiThreadedExecutor: docs/gait_planner.md, "Threads").
 """
 
 from __future__ import annotations
 
 import math
-import threading
 
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from snake_common.node_main import run_node
 from snake_common.ros_params import current, declare
@@ -52,15 +54,14 @@ STATE_RATE_HZ = 50.0
 class GaitPlannerNode(Node):
     def __init__(self):
         super().__init__(NODE_NAME, namespace=DEFAULT_NAMESPACE)
-        self._lock = threading.RLock()
         self._run: Sequencer | None = None
         self._run_pattern = ""
         self._measured: np.ndarray | None = None
         self._hold_latched = False
         self._timer = None
-        self._idle = threading.Event()
-        self._changed = threading.Event()  # the running goal moved on, or a cancel came
-        self._idle.set()
+        self._changed: Future | None = None  # what a goal's execute coroutine awaits
+        self._idle = Future()  # done while no execute coroutine runs
+        self._idle.set_result(None)
         self._state_key: tuple = ()
         self._state_time = -float("inf")
 
@@ -83,14 +84,8 @@ class GaitPlannerNode(Node):
 
         self._commands = self.create_publisher(JointState, "joint_commands", COMMAND_QOS)
         self._state = self.create_publisher(GaitState, "gait_state", COMMAND_QOS)
-        self._tick_group = MutuallyExclusiveCallbackGroup()
-        self._actions = ReentrantCallbackGroup()
         self.create_subscription(
-            JointState,
-            "joint_states",
-            self._on_joint_states,
-            qos_profile_sensor_data,
-            callback_group=self._tick_group,
+            JointState, "joint_states", self._on_joint_states, qos_profile_sensor_data
         )
         self._action = ActionServer(
             self,
@@ -99,9 +94,8 @@ class GaitPlannerNode(Node):
             self._execute,
             goal_callback=self._on_goal,
             cancel_callback=self._on_cancel,
-            callback_group=self._actions,
         )
-        self.create_service(Trigger, "stop", self._on_stop, callback_group=self._actions)
+        self.create_service(Trigger, "stop", self._on_stop)
         self._start_timer()
         self.get_logger().info(
             f"streaming joint_commands at {self._values['gait.rate_hz']:g} Hz "
@@ -134,9 +128,8 @@ class GaitPlannerNode(Node):
         return self._check(proposed, changed, getattr(self, "_durations", None))
 
     def _check(self, proposed: dict, changed: set, durations) -> str | None:
-        with self._lock:
-            running = self._run is not None and self._run.status == RUNNING
-            pattern = self._run_pattern if running else proposed["gait.pattern"]
+        running = self._run is not None and self._run.status == RUNNING
+        pattern = self._run_pattern if running else proposed["gait.pattern"]
         if running:
             fixed = sorted(changed - RETIMING - IMMEDIATE)
             if fixed:
@@ -170,30 +163,28 @@ class GaitPlannerNode(Node):
     def _apply(self, params: list[Parameter]) -> None:
         """Take accepted changes: a new plan now when idle, at the next cycle during a goal."""
         names = {p.name for p in params}
-        with self._lock:
-            self._values = current(self, SPECS)
-            if DURATIONS in names:
-                self._durations = self._read_durations(self._durations_value())
-            if self._run is not None:
-                self._run.sequencing = self._sequencing()  # tolerances and timeout: at once
-            if names <= IMMEDIATE:
-                return
-            running = self._run is not None and self._run.status == RUNNING
-            self._plan = self._build(self._values, self._values["gait.pattern"], self._durations)
-            if self._hold.size != len(self._plan.joint_names):
-                self._hold = np.zeros(len(self._plan.joint_names))  # a new module count
-            self._hold = np.clip(self._hold, self._plan.lower, self._plan.upper)
+        self._values = current(self, SPECS)
+        if DURATIONS in names:
+            self._durations = self._read_durations(self._durations_value())
+        if self._run is not None:
+            self._run.sequencing = self._sequencing()  # tolerances and timeout: at once
+        if names <= IMMEDIATE:
+            return
+        running = self._run is not None and self._run.status == RUNNING
+        self._plan = self._build(self._values, self._values["gait.pattern"], self._durations)
+        if self._hold.size != len(self._plan.joint_names):
+            self._hold = np.zeros(len(self._plan.joint_names))  # a new module count
+        self._hold = np.clip(self._hold, self._plan.lower, self._plan.upper)
         if "gait.rate_hz" in names and not running:
             self._start_timer()
 
     def _start_timer(self) -> None:
         period = 1.0 / float(self._values["gait.rate_hz"])
         if self._timer is None:
-            self._timer = self.create_timer(period, self._tick, callback_group=self._tick_group)
+            self._timer = self.create_timer(period, self._tick)
             return
-        # Retimed, not replaced: this runs in a parameter callback on one executor
-        # thread while another may be waiting on the timer, and destroying an entity
-        # under a concurrent wait is not safe in rclpy (ros2/rclpy#255).
+        # Retimed, not replaced: the stream never stops, and no entity changes while
+        # the executor may be waiting on it (ros2/rclpy#255).
         self._timer.timer_period_ns = round(period * 1e9)
         self._timer.reset()
 
@@ -211,30 +202,28 @@ class GaitPlannerNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_joint_states(self, msg: JointState) -> None:
-        with self._lock:
-            self._measured = conversions.measured_positions(msg, self._plan.joint_names)
-            if not self._hold_latched and self._run is None and np.all(np.isfinite(self._measured)):
-                # before the first goal, hold where the robot is
-                self._hold = np.clip(self._measured, self._plan.lower, self._plan.upper)
+        self._measured = conversions.measured_positions(msg, self._plan.joint_names)
+        if not self._hold_latched and self._run is None and np.all(np.isfinite(self._measured)):
+            # before the first goal, hold where the robot is
+            self._hold = np.clip(self._measured, self._plan.lower, self._plan.upper)
 
     def _tick(self) -> None:
         now = self._now()
         stamp = self.get_clock().now().to_msg()
-        with self._lock:
-            run = self._run
-            if run is not None:
-                step = run.step(now, self._measured)
-                q, qd = step.q, step.qd
-                if step.started or run.status != RUNNING:
-                    self._changed.set()
-                if run.status != RUNNING:
-                    self._hold, self._run = run.hold.copy(), None  # the goal thread keeps its own
-            plan = self._plan if self._run is None else self._run.plan
-            if self._run is None:
-                q, qd = self._hold, np.zeros_like(self._hold)
-                fields = ("", 0, GaitState.PHASE_IDLE, 0.0, (False,) * plan.geometry.module_count)
-            else:
-                fields = (plan.pattern, step.cycle, step.phase, step.progress, step.anchored)
+        run = self._run
+        if run is not None:
+            step = run.step(now, self._measured)
+            q, qd = step.q, step.qd
+            if step.started or run.status != RUNNING:
+                self._notify()
+            if run.status != RUNNING:
+                self._hold, self._run = run.hold.copy(), None  # the goal's coroutine keeps run
+        plan = self._plan if self._run is None else self._run.plan
+        if self._run is None:
+            q, qd = self._hold, np.zeros_like(self._hold)
+            fields = ("", 0, GaitState.PHASE_IDLE, 0.0, (False,) * plan.geometry.module_count)
+        else:
+            fields = (plan.pattern, step.cycle, step.phase, step.progress, step.anchored)
         q = np.clip(q, plan.lower, plan.upper)  # last guard: never a setpoint outside the limits
         self._commands.publish(conversions.joint_command(plan.joint_names, q, qd, stamp))
         # gait_state at most STATE_RATE_HZ, and at once when the phase or cycle changes
@@ -258,60 +247,63 @@ class GaitPlannerNode(Node):
             )
 
     # action and service ----------------------------------------------------------------
+    def _notify(self) -> None:
+        """Wake a goal's execute coroutine: the goal moved on, a cancel came, or it ends."""
+        if self._changed is not None and not self._changed.done():
+            self._changed.set_result(None)
+
     def _on_goal(self, goal: Locomote.Goal) -> GoalResponse:
-        with self._lock:
-            busy = self._run is not None and self._run.status == RUNNING
-        if busy:
+        if self._run is not None and self._run.status == RUNNING:
             self.get_logger().warn("locomote goal rejected: a goal is already running")
             return GoalResponse.REJECT
         return GoalResponse.ACCEPT
 
-    def _execute(self, goal_handle) -> Locomote.Result:
-        self._idle.clear()
+    async def _execute(self, goal_handle) -> Locomote.Result:
+        # A coroutine: between its steps the executor's one thread runs the tick, the
+        # subscriptions and the services; it holds no thread while the goal runs.
+        self._idle = Future()
         try:
-            return self._execute_goal(goal_handle)
+            return await self._execute_goal(goal_handle)
         finally:
-            self._idle.set()
+            self._idle.set_result(None)
 
-    def _execute_goal(self, goal_handle) -> Locomote.Result:
+    async def _execute_goal(self, goal_handle) -> Locomote.Result:
         goal = goal_handle.request
         pattern = goal.pattern or self._values["gait.pattern"]
-        with self._lock:
-            try:
-                if pattern not in ("concertina", "rectilinear"):
-                    raise GaitError(f"pattern {goal.pattern!r} is not concertina or rectilinear")
-                if goal.cycles < 1:
-                    raise GaitError("cycles must be at least 1")
-                plan = self._build(self._values, pattern, self._durations)
-            except (GaitError, shared.ParameterError) as exc:
-                goal_handle.abort()
-                self.get_logger().error(f"locomote refused: {exc}")
-                return conversions.result(False, f"refused: {exc}", 0, 0.0)
-            self._run_pattern = pattern
-            self._run = Sequencer(
-                plan,
-                goal.cycles,
-                self._hold,
-                self._now(),
-                self._sequencing(),
-                plan_for_next_cycle=lambda: self._build(self._values, pattern, self._durations),
-            )
-            run = self._run
-            self._hold_latched = True
+        try:
+            if pattern not in ("concertina", "rectilinear"):
+                raise GaitError(f"pattern {goal.pattern!r} is not concertina or rectilinear")
+            if goal.cycles < 1:
+                raise GaitError("cycles must be at least 1")
+            plan = self._build(self._values, pattern, self._durations)
+        except (GaitError, shared.ParameterError) as exc:
+            goal_handle.abort()
+            self.get_logger().error(f"locomote refused: {exc}")
+            return conversions.result(False, f"refused: {exc}", 0, 0.0)
+        self._run_pattern = pattern
+        run = self._run = Sequencer(
+            plan,
+            goal.cycles,
+            self._hold,
+            self._now(),
+            self._sequencing(),
+            plan_for_next_cycle=lambda: self._build(self._values, pattern, self._durations),
+        )
+        self._hold_latched = True
         self.get_logger().info(f"locomote: {goal.cycles} cycle(s) of {pattern}")
         reported = None
         while self.context.ok():
-            with self._lock:
-                if goal_handle.is_cancel_requested:
-                    run.cancel("canceled by the client")
-                status, where = run.status, (run.cycle, run.phase, run.distance)
+            if goal_handle.is_cancel_requested:
+                run.cancel("canceled by the client")
+            where = (run.cycle, run.phase, run.distance)
             if where[0] > 0 and where != reported:
                 reported = where
                 goal_handle.publish_feedback(conversions.feedback(*where))
-            if status != RUNNING:
+            if run.status != RUNNING:
                 break
-            self._changed.wait(0.5)
-            self._changed.clear()
+            self._changed = Future()
+            await self._changed
+        self._changed = None
         if run.status == RUNNING:
             run.cancel("gait_planner shut down", status=ABORTED)
         result = conversions.result(
@@ -330,36 +322,38 @@ class GaitPlannerNode(Node):
         return result
 
     def end_goals(self, timeout: float = 2.0) -> None:
-        """Abort a running goal and wait for its callback to report it (before shutdown)."""
-        with self._lock:
-            if self._run is not None:
-                self._run.cancel("gait_planner shut down", status=ABORTED)
-        self._changed.set()
-        self._idle.wait(timeout)
+        """Abort a running goal and spin until its coroutine has reported it (before shutdown).
+
+        Runs after run_node's spin loop has stopped, on the same thread: the coroutine
+        only gets to report while something spins the executor.
+        """
+        if self._run is not None:
+            self._run.cancel("gait_planner shut down", status=ABORTED)
+        self._notify()
+        if not self._idle.done() and self.executor is not None:
+            self.executor.spin_until_future_complete(self._idle, timeout_sec=timeout)
 
     def _on_cancel(self, _goal_handle) -> CancelResponse:
-        self._changed.set()
+        self._notify()
         return CancelResponse.ACCEPT
 
     def _on_stop(self, _request, response: Trigger.Response) -> Trigger.Response:
-        with self._lock:
-            run = self._run
-            if run is not None and run.status == RUNNING:
-                run.cancel("stopped by the stop service", status=ABORTED)
-                run.step(self._now(), self._measured)
-                self._hold = run.hold.copy()
-                self._changed.set()
-                response.message = "stopped; holding the last commanded pose"
-            else:
-                response.message = "idle; holding the current pose"
-            self._hold_latched = True
+        run = self._run
+        if run is not None and run.status == RUNNING:
+            run.cancel("stopped by the stop service", status=ABORTED)
+            run.step(self._now(), self._measured)
+            self._hold = run.hold.copy()
+            self._notify()
+            response.message = "stopped; holding the last commanded pose"
+        else:
+            response.message = "idle; holding the current pose"
+        self._hold_latched = True
         response.success = True
         return response
 
     def destroy_node(self) -> None:
-        with self._lock:
-            if self._run is not None:
-                self._run.cancel("gait_planner shut down", status=ABORTED)
+        if self._run is not None:
+            self._run.cancel("gait_planner shut down", status=ABORTED)
         super().destroy_node()
 
 
@@ -370,10 +364,7 @@ def main(args=None) -> None:
         GaitPlannerNode,
         args,
         startup_errors=(GaitError,),
-        # A goal's execute loop holds one thread for the whole goal; the tick, /clock,
-        # joint_states and the action plumbing need threads of their own whatever the
-        # CPU count (the default pool is os.cpu_count(): 1 on a one-core robot PC).
-        executor_factory=lambda: MultiThreadedExecutor(num_threads=4),
+        # run_node's default, a single-threaded executor (docs/gait_planner.md, "Threads").
         close=lambda node: node.end_goals(),
     )
 
