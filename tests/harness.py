@@ -5,7 +5,8 @@
 - Graph: starts node executables as their own processes, owns an rclpy node on
   a fresh context in the test process, and waits on topics, messages and
   services with timeouts. Every process is stopped with SIGINT at the end and
-  must exit with code 0 and no traceback.
+  must exit with code 0, with no traceback and no exception rclpy reports as
+  never retrieved.
 """
 
 from __future__ import annotations
@@ -128,6 +129,8 @@ class NodeProcess:
             raise HarnessError(f"{self.label} exited with {code}, expected 0:\n{text}")
         if "Traceback (most recent call last)" in text:
             raise HarnessError(f"{self.label} printed a traceback:\n{text}")
+        if "exception was never retrieved" in text:  # rclpy's word for a lost callback error
+            raise HarnessError(f"{self.label} printed a callback's lost exception:\n{text}")
 
 
 class Graph:

@@ -49,6 +49,7 @@ RETIMING = {"gait.speed_scale", "gait.min_phase_s", DURATIONS}
 IMMEDIATE = {spec.name for spec in NODE_SPECS} | {"supply_voltage"}
 COMMAND_QOS = QoSProfile(depth=10)
 STATE_RATE_HZ = 50.0
+DRAIN_STEPS = 10  # executor steps after a goal's end at shutdown (its result's tasks)
 
 
 class GaitPlannerNode(Node):
@@ -325,13 +326,18 @@ class GaitPlannerNode(Node):
         """Abort a running goal and spin until its coroutine has reported it (before shutdown).
 
         Runs after run_node's spin loop has stopped, on the same thread: the coroutine
-        only gets to report while something spins the executor.
+        and the action server only get to report while something spins the executor.
         """
         if self._run is not None:
             self._run.cancel("gait_planner shut down", status=ABORTED)
         self._notify()
-        if not self._idle.done() and self.executor is not None:
-            self.executor.spin_until_future_complete(self._idle, timeout_sec=timeout)
+        if self._idle.done() or self.executor is None:
+            return
+        self.executor.spin_until_future_complete(self._idle, timeout_sec=timeout)
+        # The action server answers the client's result request in tasks it creates
+        # once the coroutine has returned: run those too (they need no waiting).
+        for _ in range(DRAIN_STEPS):
+            self.executor.spin_once(timeout_sec=0.0)
 
     def _on_cancel(self, _goal_handle) -> CancelResponse:
         self._notify()
