@@ -217,6 +217,7 @@ def test_stale_commands_hold_the_measured_position(rig_factory):
     assert 0.4 < m["revolute"] < 1.1
     values = rig.bus_diagnostics(lambda v: v["holding"] == "True")
     assert values["holding"] == "True"
+    assert int(values["command_timeouts"]) >= 1  # the watchdog trip is counted
     # The driver keeps sending the hold (the module's own watchdog stays fed) and
     # never the stale target again.
     rig.emu.request("clear_applied")

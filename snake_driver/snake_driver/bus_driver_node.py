@@ -286,6 +286,7 @@ class BusDriverNode(LifecycleNode):
             "stray_frames": stats.stray_frames,
             "replies": stats.replies,
             "rejected_commands": driver.rejected_commands,
+            "command_timeouts": driver.command_timeouts,
             "link_losses": driver.link_losses,
             "reconnects": driver.reconnects,
             "estop": driver.estop_latched,

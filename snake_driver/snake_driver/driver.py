@@ -128,6 +128,7 @@ class BusDriver:
         self.link_losses = 0
         self.reconnects = 0
         self.rejected_commands = 0
+        self.command_timeouts = 0  # times a command stream went stale and the hold took over
         self.identities: dict[int, p.Identity] = {}
         self.stats = BusStats()  # survives reconnects
         self.rx_errors: dict[int, int] = {}
@@ -343,6 +344,8 @@ class BusDriver:
             self.target = self.command
             self._commanding = True
             return False
+        if self._commanding:
+            self.command_timeouts += 1  # the watchdog tripped: commands were flowing
         if self.target is None or self._commanding:
             # Latch the hold once: re-measuring every cycle would let a loaded joint creep.
             self.target = self._measured_target()
