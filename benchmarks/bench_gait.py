@@ -1,5 +1,7 @@
 """gait_planner: command stream rate and jitter at a subscriber in another process,
-and the planner's CPU time per gait cycle (the node during a goal, and the core alone).
+in the conditions it runs in (alone, beside kinematic_sim in real time, with joint_states
+at 100 and 500 Hz, the whole graph on one CPU), the CPU of every node of the graph, and
+the planner's CPU time per gait cycle (the node during a goal, and the core alone).
 
 Processes and the probe node come from tests/harness.py (run_all.py puts tests/ on
 the path): the planner runs as its own process, the probe in this one.
@@ -7,8 +9,11 @@ the path): the planner runs as its own process, the probe in this one.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 from benchlib import cpu_seconds as _cpu_seconds
@@ -32,14 +37,54 @@ def _close(graph) -> None:
         raise RuntimeError("\n".join(problems))
 
 
-def stream(rate_hz: float) -> list[dict]:
+# The conditions the stream runs in (issue 15): what else publishes joint_states, and
+# how many CPUs the graph has. Each row's ratio is against the target rate or period
+# (or one core); the node alone is measured in the same run beside them.
+SOURCE = str(Path(__file__).resolve().parent.parent / "tests" / "tools" / "joint_states_source.py")
+CASES = {
+    "alone": {},
+    "kinematic_sim in real time": {"sim": True},
+    "joint_states at 100 Hz": {"source_hz": 100.0},
+    "joint_states at 500 Hz": {"source_hz": 500.0},
+    "one CPU, kinematic_sim in real time": {"sim": True, "cpu": 0},
+}
+
+
+def _pin(cpus: set[int]) -> None:
+    """Pin every thread of this process (the probe's DDS and spin threads too)."""
+    for tid in os.listdir("/proc/self/task"):
+        with contextlib.suppress(OSError):  # a thread that ended meanwhile
+            os.sched_setaffinity(int(tid), cpus)
+
+
+def stream(rate_hz: float, case: str = "alone") -> list[dict]:
     from harness import wait_until
     from sensor_msgs.msg import JointState
 
+    setup = CASES[case]
+    cpu = setup.get("cpu")
+    prefix = () if cpu is None else ("taskset", "-c", str(cpu))
     graph = _graph()
     arrivals: list[float] = []
+    states: list[float] = []
+    allowed = os.sched_getaffinity(0)
+    if cpu is not None:
+        _pin({cpu})
     try:
-        proc = graph.start("gait_planner", params={"gait.rate_hz": rate_hz})
+        procs = {}
+
+        def start(executable, *args, **kw):
+            if prefix:
+                return graph.start(prefix[0], *prefix[1:], executable, *args, **kw)
+            return graph.start(executable, *args, **kw)
+
+        if setup.get("sim"):
+            procs["kinematic_sim"] = start("kinematic_sim")
+        if "source_hz" in setup:
+            procs["joint_states source"] = start(
+                sys.executable, SOURCE, f"{setup['source_hz']:g}", ros=False
+            )
+        procs["gait_planner"] = start("gait_planner", params={"gait.rate_hz": rate_hz})
         graph.subscription(
             JointState,
             "/snake/joint_commands",
@@ -47,30 +92,42 @@ def stream(rate_hz: float) -> list[dict]:
             100,
             raw=True,
         )
-        wait_until(lambda: len(arrivals) > 50, 30.0, "joint_commands from gait_planner")
+        if len(procs) > 1:
+            graph.subscription(
+                JointState, "/snake/joint_states", lambda _m: states.append(0.0), 100, raw=True
+            )
+        wait_until(lambda: len(arrivals) > 50, 60.0, "joint_commands from gait_planner")
+        if len(procs) > 1:
+            wait_until(lambda: len(states) > 50, 60.0, "joint_states flowing")
         arrivals.clear()
-        cpu0 = _cpu_seconds(proc.pid)
+        cpu0 = {name: _cpu_seconds(proc.pid) for name, proc in procs.items()}
+        wall0 = time.monotonic()
         time.sleep(WINDOW_S)  # the measurement window, not a synchronisation
-        cpu = _cpu_seconds(proc.pid) - cpu0
+        wall = time.monotonic() - wall0
+        used = {name: (_cpu_seconds(proc.pid) - cpu0[name]) / wall for name, proc in procs.items()}
         t = np.array(arrivals)
     finally:
+        if cpu is not None:
+            _pin(allowed)
         _close(graph)
     gaps = np.diff(t)
     period = 1.0 / rate_hz
     rate = (len(t) - 1) / (t[-1] - t[0])
-    label, name, ref = (
-        f"{rate_hz:g} Hz",
-        "gait_planner stream",
-        f"target period {period * 1e3:g} ms",
-    )
     p50, p99 = np.percentile(gaps, 50), np.percentile(gaps, 99)
-    return [
-        _row(name, f"received rate, {label}", rate, "Hz", f"target {rate_hz:g} Hz", rate / rate_hz),
-        _row(name, f"inter-arrival p50, {label}", p50 * 1e3, "ms", ref, p50 / period),
-        _row(name, f"inter-arrival p99, {label}", p99 * 1e3, "ms", ref, p99 / period),
-        _row(name, f"node CPU streaming idle, {label}", cpu / WINDOW_S * 100, "% of a core",
-             "one core", cpu / WINDOW_S),
+    name, ref = f"gait_planner stream, {case}", f"target period {period * 1e3:g} ms"
+    rows = [
+        _row(name, f"received rate, {rate_hz:g} Hz", rate, "Hz", f"target {rate_hz:g} Hz",
+             rate / rate_hz),
+        _row(name, f"inter-arrival p50, {rate_hz:g} Hz", p50 * 1e3, "ms", ref, p50 / period),
+        _row(name, f"inter-arrival p99, {rate_hz:g} Hz", p99 * 1e3, "ms", ref, p99 / period),
+        _row(name, f"longest gap, {rate_hz:g} Hz", gaps.max() * 1e3, "ms", ref,
+             gaps.max() / period),
     ]  # fmt: skip
+    rows += [
+        _row(name, f"CPU of {node}", fraction * 100, "% of a core", "one core", fraction)
+        for node, fraction in used.items()
+    ]
+    return rows
 
 
 def goal_cpu(rate_hz: float = 500.0, cycles: int = 5) -> list[dict]:
@@ -137,4 +194,5 @@ def run() -> list[dict]:
 
     os.environ["ROS_DOMAIN_ID"] = str(claim_domain_id())
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    return stream(100.0) + stream(500.0) + goal_cpu() + core_cpu()
+    rows = [row for case in CASES for row in stream(100.0, case)]
+    return rows + stream(500.0) + goal_cpu() + core_cpu()
