@@ -31,9 +31,10 @@ from snake_common.ros_params import current, declare
 from std_srvs.srv import Trigger
 
 from snake_common import params as shared
-from snake_gait import conversions
+from snake_gait import changes, conversions
+from snake_gait.changes import DURATIONS
 from snake_gait.errors import GaitError
-from snake_gait.params import ALL_SPECS, NODE_SPECS
+from snake_gait.params import ALL_SPECS
 from snake_gait.plan import GaitPlan, build_plan
 from snake_gait.sequencer import ABORTED, CANCELED, RUNNING, SUCCEEDED, Sequencer, Sequencing
 from snake_msgs.action import Locomote
@@ -41,12 +42,7 @@ from snake_msgs.msg import GaitState
 
 NODE_NAME = "gait_planner"
 DEFAULT_NAMESPACE = "/snake"
-DURATIONS = "gait.phase_durations"
 SPECS = shared.ROBOT + shared.PIPE + shared.GAIT + ALL_SPECS
-# Changes that only retime the cycle: taken at the next cycle boundary during a goal.
-RETIMING = {"gait.speed_scale", "gait.min_phase_s", DURATIONS}
-# Changes that do not touch the plan: taken at once.
-IMMEDIATE = {spec.name for spec in NODE_SPECS} | {"supply_voltage"}
 COMMAND_QOS = QoSProfile(depth=10)
 STATE_RATE_HZ = 50.0
 DRAIN_STEPS = 10  # executor steps after a goal's end at shutdown (its result's tasks)
@@ -129,22 +125,12 @@ class GaitPlannerNode(Node):
         return self._check(proposed, changed, getattr(self, "_durations", None))
 
     def _check(self, proposed: dict, changed: set, durations) -> str | None:
-        running = self._run is not None and self._run.status == RUNNING
+        running = self._running()
         pattern = self._run_pattern if running else proposed["gait.pattern"]
-        if running:
-            fixed = sorted(changed - RETIMING - IMMEDIATE)
-            if fixed:
-                return (
-                    f"{', '.join(fixed)} cannot change while a locomote goal runs "
-                    "(it changes the keyframes or the stream); cancel or stop first"
-                )
-        if changed and changed <= IMMEDIATE:
-            return None
-        try:
-            self._build(proposed, pattern, durations)
-        except (GaitError, shared.ParameterError) as exc:
-            return str(exc)
-        return None
+        return changes.refusal(changed, running, lambda: self._build(proposed, pattern, durations))
+
+    def _running(self) -> bool:
+        return self._run is not None and self._run.status == RUNNING
 
     def _check_durations(self, params: list[Parameter]) -> SetParametersResult:
         for param in params:
@@ -169,14 +155,14 @@ class GaitPlannerNode(Node):
             self._durations = self._read_durations(self._durations_value())
         if self._run is not None:
             self._run.sequencing = self._sequencing()  # tolerances and timeout: at once
-        if names <= IMMEDIATE:
+        effect = changes.effect(names, self._running())
+        if not effect.replan:
             return
-        running = self._run is not None and self._run.status == RUNNING
         self._plan = self._build(self._values, self._values["gait.pattern"], self._durations)
         if self._hold.size != len(self._plan.joint_names):
             self._hold = np.zeros(len(self._plan.joint_names))  # a new module count
         self._hold = np.clip(self._hold, self._plan.lower, self._plan.upper)
-        if "gait.rate_hz" in names and not running:
+        if effect.restart_stream:
             self._start_timer()
 
     def _start_timer(self) -> None:
@@ -254,7 +240,7 @@ class GaitPlannerNode(Node):
             self._changed.set_result(None)
 
     def _on_goal(self, goal: Locomote.Goal) -> GoalResponse:
-        if self._run is not None and self._run.status == RUNNING:
+        if self._running():
             self.get_logger().warn("locomote goal rejected: a goal is already running")
             return GoalResponse.REJECT
         return GoalResponse.ACCEPT
@@ -345,7 +331,7 @@ class GaitPlannerNode(Node):
 
     def _on_stop(self, _request, response: Trigger.Response) -> Trigger.Response:
         run = self._run
-        if run is not None and run.status == RUNNING:
+        if self._running():
             run.cancel("stopped by the stop service", status=ABORTED)
             run.step(self._now(), self._measured)
             self._hold = run.hold.copy()
