@@ -384,10 +384,9 @@ def test_closed_loop_with_kinematic_sim_advances_eq1(graph):
 
 
 def test_a_goal_runs_on_a_one_cpu_machine(graph):
-    """A goal's execute loop holds an executor thread for the whole goal. With rclpy's
-    default pool (one thread per CPU the process may use) a one-core robot PC would
-    have none left for the tick: no commands, and the goal would never end. taskset
-    gives the node one CPU."""
+    """A goal must not hold the thread the tick needs: on one CPU (taskset) the stream
+    goes on while the goal runs and the goal ends. (The multi-threaded node once sized
+    its pool by the CPU count, and the execute loop took the one thread there was.)"""
     proc = graph.start(
         "taskset", "-c", "0", "gait_planner", params={**FAST, "gait.closed_loop": False}
     )
