@@ -248,11 +248,11 @@ class GaitPlannerNode(Node):
     async def _execute(self, goal_handle) -> Locomote.Result:
         # A coroutine: between its steps the executor's one thread runs the tick, the
         # subscriptions and the services; it holds no thread while the goal runs.
-        self._idle = Future()
+        idle = self._idle = Future()
         try:
             return await self._execute_goal(goal_handle)
         finally:
-            self._idle.set_result(None)
+            idle.set_result(None)
 
     async def _execute_goal(self, goal_handle) -> Locomote.Result:
         goal = goal_handle.request
@@ -278,7 +278,7 @@ class GaitPlannerNode(Node):
         )
         self._hold_latched = True
         self.get_logger().info(f"locomote: {goal.cycles} cycle(s) of {pattern}")
-        reported = None
+        reported, changed = None, None
         while self.context.ok():
             if goal_handle.is_cancel_requested:
                 run.cancel("canceled by the client")
@@ -288,9 +288,11 @@ class GaitPlannerNode(Node):
                 goal_handle.publish_feedback(conversions.feedback(*where))
             if run.status != RUNNING:
                 break
-            self._changed = Future()
-            await self._changed
-        self._changed = None
+            changed = self._changed = Future()
+            await changed
+        # A goal accepted once this run ended may already wait on a future of its own.
+        if self._changed is changed:
+            self._changed = None
         if run.status == RUNNING:
             run.cancel("gait_planner shut down", status=ABORTED)
         result = conversions.result(
