@@ -116,6 +116,8 @@ class NodeProcess:
             raise HarnessError(f"{self.label} exited with {code}, expected 0:\n{text}")
         if "Traceback (most recent call last)" in text:
             raise HarnessError(f"{self.label} printed a traceback:\n{text}")
+        if "exception was never retrieved" in text:  # rclpy's word for a lost callback error
+            raise HarnessError(f"{self.label} printed a callback's lost exception:\n{text}")
 
 
 class Graph(SpunNode):
