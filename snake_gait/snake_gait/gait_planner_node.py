@@ -3,9 +3,9 @@
 Topics (relative, namespace /snake by default): publishes joint_commands
 (sensor_msgs/JointState, position + velocity, at gait.rate_hz) and gait_state
 (snake_msgs/GaitState, at most 50 Hz and on every phase change); subscribes
-joint_states for closed-loop
-phase sequencing. Action locomote (snake_msgs/action/Locomote), service stop
-(std_srvs/Trigger). Parameters: DESIGN.md's robot.*, pipe.*, gait.* plus
+joint_states for closed-loop phase sequencing, and body_state and head_range for
+the measured travel a goal reports. Action locomote (snake_msgs/action/Locomote),
+service stop (std_srvs/Trigger). Parameters: docs/design.md's robot.*, pipe.*, gait.* plus
 snake_gait.params (docs/gait_planner.md). Runs on the node clock, so
 use_sim_time works.
 
