@@ -173,7 +173,11 @@ def test_a_refused_command_keeps_the_last_setpoint():
         sim.set_command(NAMES, [math.nan, 0, 0, 0.02, 0, 0])
     for _ in range(100):
         snap = sim.step(0.01)
-    assert snap.linear_setpoint[0] == 0.01 and snap.joint_position[3] == pytest.approx(0.01)
+    assert snap.linear_setpoint[0] == 0.01
+    # The joint short of its nut by at most what the head's friction (mu m g, dry) can
+    # hold on its spring, plus half its play: nowhere near the refused 0.02.
+    lag = 0.40 * cfg.module_mass * 9.80665 / cfg.linear_stiffness + 0.5 * cfg.linear_backlash
+    assert 0.01 - lag - 1e-9 <= snap.joint_position[3] <= 0.01 + 1e-9
 
 
 # sensor ---------------------------------------------------------------------------------

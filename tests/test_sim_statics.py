@@ -1,10 +1,26 @@
-"""Force balance of small chains against hand solutions (statics, friction, walls)."""
+"""Force balance of small chains against hand solutions (statics, friction, walls), in
+the rigid limit: the v1 decoupled statics (sim.statics = decoupled: lateral wall
+problem, then the balance along the pipe; rigid linear joints without play, friction
+kept out of the joint torques). These are today's v1 results; the coupled step's own
+hand cases are in tests/test_sim_coupled.py."""
 
 import math
 
 import numpy as np
 import pytest
-from snake_sim.model import GRAVITY, SimConfig, SnakeSim
+from snake_sim.model import GRAVITY, SimConfig
+from snake_sim.model import SnakeSim as _Sim
+
+RIGID = {"sim.statics": "decoupled"}
+
+
+def config(over=None):
+    return SimConfig.from_params({**RIGID, **(over or {})})
+
+
+def SnakeSim(cfg):
+    assert cfg.statics == "decoupled"
+    return _Sim(cfg)
 
 
 def settle(sim, revolute, linear, seconds=3.0, dt=0.01):
@@ -30,7 +46,7 @@ def v_shape(cfg, preload):
 @pytest.mark.parametrize("preload", [0.01, 0.03, 0.2])
 @pytest.mark.parametrize("voltage", [4.0, 8.0])
 def test_three_point_contact_forces_match_the_lever_rule(preload, voltage):
-    cfg = SimConfig.from_params({"robot.module_count": 3, "supply_voltage": voltage})
+    cfg = config({"robot.module_count": 3, "supply_voltage": voltage})
     sim, phi = v_shape(cfg, preload)
     snap = settle(sim, [-2 * phi - preload, 1.5 * phi], [0.0, 0.0], seconds=1.0)
     # By hand: the servo torque is k * error up to its stall torque tau_6V * V / 6 V.
@@ -57,7 +73,7 @@ def test_three_point_contact_forces_match_the_lever_rule(preload, voltage):
 def test_joint_torques_are_the_moments_of_the_wall_forces():
     """tau = J^T lambda checked as statics: moment about each joint of the wall forces
     ahead of it, and zero net lateral force and moment on the whole body."""
-    cfg = SimConfig.from_params({"robot.module_count": 8})
+    cfg = config({"robot.module_count": 8})
     sim = SnakeSim(cfg)
     phi = math.asin(cfg.pipe.clearance / cfg.module_length)
     th = np.zeros(8)
@@ -77,7 +93,7 @@ def test_joint_torques_are_the_moments_of_the_wall_forces():
 
 
 def test_linear_joint_moves_the_lighter_side_on_a_level_floor():
-    cfg = SimConfig.from_params({"robot.module_count": 3})
+    cfg = config({"robot.module_count": 3})
     sim = SnakeSim(cfg)
     snap = settle(sim, [0, 0], [0.05, 0.0], seconds=5.0)
     assert snap.head_x == pytest.approx(0.05, abs=1e-9)
@@ -96,7 +112,7 @@ def test_linear_joint_on_a_slope_hand_case(slope):
     By hand with W = m g, mu = 0.40 (dry preset): the head moves up if its
     resistance mu W cos a + W sin a is below what the sticking rear holds,
     2 (mu W cos a - W sin a); otherwise the head sticks and the rear slides down."""
-    cfg = SimConfig.from_params({"robot.module_count": 3, "pipe.slope_deg": slope})
+    cfg = config({"robot.module_count": 3, "pipe.slope_deg": slope})
     mu, a = 0.40, math.radians(slope)
     sim = SnakeSim(cfg)
     snap = settle(sim, [0, 0], [0.05, 0.0], seconds=5.0)
@@ -112,7 +128,7 @@ def test_whole_body_slides_down_a_slope_steeper_than_friction_holds():
     """A straight robot holds while tan(a) <= mu and slides down beyond."""
     mu = 0.40
     for slope, slides in ((math.degrees(math.atan(mu)) - 1.0, False), (30.0, True)):
-        cfg = SimConfig.from_params({"pipe.slope_deg": slope})
+        cfg = config({"pipe.slope_deg": slope})
         sim = SnakeSim(cfg)
         snap = settle(sim, np.zeros(7), np.zeros(7), seconds=0.5)
         assert (snap.head_x < -1e-6) == slides, slope
@@ -126,7 +142,7 @@ def test_wall_friction_holds_an_anchored_body_on_a_slope():
     slope = math.degrees(math.atan(0.40)) + 3.0
     results = {}
     for torque in (0.005, 3.0):
-        cfg = SimConfig.from_params(
+        cfg = config(
             {"pipe.slope_deg": slope, "robot.servo_torque": torque, "robot.module_count": 4}
         )
         sim = SnakeSim(cfg)
@@ -155,14 +171,14 @@ def test_circular_pipe_groove_raises_the_slope_a_straight_robot_holds_on():
         ("circular", limit + 0.5, True),
         ("rectangular", limit - 0.5, True),  # flat floor: tan(a) > mu already
     ):
-        cfg = SimConfig.from_params({"pipe.shape": shape, "pipe.slope_deg": slope})
+        cfg = config({"pipe.shape": shape, "pipe.slope_deg": slope})
         snap = settle(SnakeSim(cfg), np.zeros(7), np.zeros(7), seconds=0.2)
         assert (snap.head_x < -1e-6) == slides, (shape, slope)
 
 
 def test_circular_wall_contact_carries_the_wedge_normal():
     """A pressed module in the tube: wall normal = lambda / cos(beta) per end."""
-    cfg = SimConfig.from_params({"pipe.shape": "circular", "robot.module_count": 4})
+    cfg = config({"pipe.shape": "circular", "robot.module_count": 4})
     sim = SnakeSim(cfg)
     phi = math.asin(cfg.pipe.clearance / cfg.module_length)
     th = np.array([0.0, phi + 0.2, -(phi + 0.2), phi + 0.2])

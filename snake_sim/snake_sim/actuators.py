@@ -51,9 +51,14 @@ def limits(
     linear_force: float,
     linear_speed: float,
     linear_rated_voltage: float,
+    linear_voltage: float | None = None,
 ) -> Limits:
+    """Stall torque/force and no-load speeds at the supplies: both proportional to
+    the motor's voltage. The linear actuators follow linear_voltage (their own
+    supply; the servo supply when None, as the bus driver's emulated modules)."""
     scale = voltage / SERVO_RATED_VOLTAGE
-    lin = voltage / linear_rated_voltage if linear_rated_voltage > 0 else 1.0
+    lin_v = voltage if linear_voltage is None else linear_voltage
+    lin = lin_v / linear_rated_voltage if linear_rated_voltage > 0 else 1.0
     return Limits(
         tau_max=servo_torque_6v * scale,
         omega_max=revolute_speed_6v * scale,
@@ -62,6 +67,18 @@ def limits(
         voltage=voltage,
         linear_scale=lin,
     )
+
+
+def motor_speed(no_load: float, stall: float, load: np.ndarray) -> np.ndarray:
+    """DC motor: speed falls linearly from no_load at zero load to 0 at stall.
+
+    load is the effort the motor delivers along its direction of motion (an
+    aiding load, load < 0, does not speed it up: the gear train's friction
+    holds it at no-load speed, docs/sim.md "Actuators")."""
+    load = np.asarray(load, dtype=float)
+    if stall <= 0:
+        return np.zeros_like(load)
+    return no_load * np.clip(1.0 - np.maximum(load, 0.0) / stall, 0.0, 1.0)
 
 
 def module_currents(

@@ -82,3 +82,45 @@ def contact_jacobian(theta: np.ndarray, ell: np.ndarray, length: float) -> np.nd
     dtheta[:, 2:] = np.tri(n, n - 1, k=-1)
     jac[1::2] = jp[:-1] - (length * np.cos(theta))[:, None] * dtheta
     return jac
+
+
+def coordinate_count(module_count: int) -> int:
+    """Generalised coordinates z = (x0, y0, theta0, q_1..q_{N-1}, s_1..s_{N-1})."""
+    return 2 * module_count + 1
+
+
+def planar_jacobian(
+    theta: np.ndarray, ell: np.ndarray, module: np.ndarray, offset: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """d x / d z and d y / d z of points on the chain, each shape (P, 2N + 1).
+
+    Point k lies on module[k] (0-based) at offset[k] behind that module's front
+    point; z as in coordinate_count(). x = x0 - sum_{m<i} ell_m cos(theta_m)
+    - a cos(theta_i), and theta_m = theta0 + sum_{j<m} q_j."""
+    n = theta.size
+    module = np.asarray(module, dtype=int)
+    idx = np.arange(n)[None, :]
+    lever = np.where(idx < module[:, None], ell[None, :], 0.0)
+    lever[np.arange(module.size), module] = offset
+    # d/d theta_m, then each q_j turns every module behind it: reverse cumulative sums.
+    rx = np.cumsum((lever * np.sin(theta))[:, ::-1], axis=1)[:, ::-1]
+    ry = np.cumsum((-lever * np.cos(theta))[:, ::-1], axis=1)[:, ::-1]
+    jx = np.zeros((module.size, 2 * n + 1))
+    jy = np.zeros_like(jx)
+    jx[:, 0] = 1.0
+    jy[:, 1] = 1.0
+    jx[:, 2 : n + 2] = rx
+    jy[:, 2 : n + 2] = ry
+    behind = np.arange(n - 1)[None, :] < module[:, None]  # s_j lengthens module j
+    jx[:, n + 2 :] = np.where(behind, -np.cos(theta[:-1]), 0.0)
+    jy[:, n + 2 :] = np.where(behind, -np.sin(theta[:-1]), 0.0)
+    return jx, jy
+
+
+def heading_jacobian(module_count: int) -> np.ndarray:
+    """d theta_i / d z, shape (N, 2N + 1)."""
+    n = module_count
+    jac = np.zeros((n, 2 * n + 1))
+    jac[:, 2] = 1.0
+    jac[:, 3 : n + 2] = np.tri(n, n - 1, k=-1)
+    return jac

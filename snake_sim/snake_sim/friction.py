@@ -59,6 +59,16 @@ class FrictionLaw:
             mu = mu + self.mu_viscous * speed
         return mu
 
+    def dry_coefficient(self, speed: np.ndarray) -> np.ndarray:
+        """The rate-independent part of the sliding law: mu_c plus the Stribeck excess
+        (the viscous part mu_v |v| enters the coupled step as a quadratic term)."""
+        return self.sliding_coefficient(speed) - self.viscous_coefficient * np.abs(speed)
+
+    @property
+    def viscous_coefficient(self) -> float:
+        """mu_v, s/m, of eq. (7) (0 for the Coulomb law)."""
+        return 0.0 if self.model == "coulomb" else self.mu_viscous
+
     def force(self, velocity: np.ndarray, normal: np.ndarray) -> np.ndarray:
         """Friction force along x of sliding contacts (v != 0); 0 where v == 0."""
         velocity = np.asarray(velocity, dtype=float)

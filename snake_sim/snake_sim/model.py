@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from snake_common.params import SHARED, joint_names, resolve
 
-from snake_sim import actuators, chain, commands
+from snake_sim import actuators, chain, commands, coupled
 from snake_sim.balance import solve_balance
 from snake_sim.contact import solve_lateral
 from snake_sim.errors import ConfigError
@@ -17,9 +17,10 @@ from snake_sim.pipe import Pipe
 from snake_sim.sensor import RangeSensor
 from snake_sim.settings import SIM
 
-GRAVITY = 9.80665
+GRAVITY = coupled.GRAVITY
 ALL_SPECS = SHARED + SIM
 STALL_ITERATIONS = 10
+RUNAWAY_SPEED = 0.1  # m/s: modules this fast (8x the actuators' speed) are falling, not walking
 
 
 @dataclass(frozen=True)
@@ -36,6 +37,9 @@ class SimConfig:
     servo_band: float
     start_x: float
     seed: int
+    statics: str = "coupled"
+    linear_stiffness: float = 0.0  # N/m, 0 = rigid
+    linear_backlash: float = 0.0  # m, total play
 
     @classmethod
     def from_params(cls, overrides: dict | None = None) -> SimConfig:
@@ -59,6 +63,7 @@ class SimConfig:
                 v["robot.linear_force"],
                 v["robot.linear_speed"],
                 v["sim.linear_rated_voltage"],
+                v["linear_supply_voltage"],
             ),
             pipe=Pipe(
                 v["pipe.shape"],
@@ -74,6 +79,9 @@ class SimConfig:
             servo_band=v["sim.servo_band"],
             start_x=v["sim.start_x"],
             seed=v["sim.seed"],
+            statics=v["sim.statics"],
+            linear_stiffness=v["sim.linear_stiffness"],
+            linear_backlash=v["sim.linear_backlash"],
         )
 
     @property
@@ -129,6 +137,10 @@ class _State:
     cmd_rev: np.ndarray = field(default_factory=lambda: np.zeros(0))
     cmd_lin: np.ndarray = field(default_factory=lambda: np.zeros(0))
     active: list = field(default_factory=list)
+    nut: np.ndarray = field(default_factory=lambda: np.zeros(0))  # linear actuators' nuts
+    torque: np.ndarray = field(default_factory=lambda: np.zeros(0))  # last step's efforts
+    force: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    memory: coupled.Memory | None = None
 
 
 class SnakeSim:
@@ -169,6 +181,10 @@ class SnakeSim:
             rev_ref=rev.copy(),
             cmd_rev=rev.copy(),
             cmd_lin=lin.copy(),
+            nut=lin.copy(),
+            torque=np.zeros(n),
+            force=np.zeros(n),
+            memory=coupled.Memory.fresh(cfg.module_count),
         )
         self._rng = np.random.default_rng(cfg.seed)
         self._last = None
@@ -189,6 +205,7 @@ class SnakeSim:
         """Watchdog: take the measured positions as setpoints."""
         st = self._state
         st.cmd_rev, st.cmd_lin, st.rev_ref = st.q.copy(), st.s.copy(), st.q.copy()
+        st.nut = st.s.copy()
 
     @property
     def time(self) -> float:
@@ -203,8 +220,41 @@ class SnakeSim:
 
     # the step ------------------------------------------------------------------
     def step(self, dt: float) -> Snapshot:
+        """Advance by dt: the servos' references and the linear nuts move at their
+        DC-motor speeds for last step's loads, then the statics of the new shape."""
         if not (dt > 0 and math.isfinite(dt)):
             raise ConfigError(f"time step must be positive, got {dt}")
+        if self.config.statics == "coupled":
+            return self._step_coupled(dt)
+        return self._step_decoupled(dt)
+
+    def _step_coupled(self, dt: float) -> Snapshot:
+        cfg, st = self.config, self._state
+        lim = cfg.limits
+        st.rev_ref = _drive(st.rev_ref, st.cmd_rev, st.torque, lim.omega_max, lim.tau_max, dt)
+        st.nut = _drive(st.nut, st.cmd_lin, st.force, lim.speed_max, lim.force_max, dt)
+        out = coupled.step(cfg, st.head, st.theta0, st.q, st.s, st.rev_ref, st.nut, st.memory, dt)
+        dz = out.dz
+        n = cfg.module_count
+        dq, ds = dz[3 : n + 2], dz[n + 2 :]
+        st.head = st.head + dz[:2]
+        st.theta0 += dz[2]
+        st.q, st.s = st.q + dq, st.s + ds
+        st.torque, st.force, st.memory = out.torque, out.linear_force, out.memory
+        st.time += dt
+        stalled = (np.abs(st.cmd_lin - st.nut) > 1e-9) & (
+            np.sign(st.cmd_lin - st.nut) * out.linear_force >= lim.force_max * (1 - 1e-6)
+        )
+        forces = _Forces(
+            out.lam, out.side, out.wall_normal, out.support, out.friction_x, out.velocity_x
+        )
+        runaway = bool(np.abs(out.velocity_x).mean() > RUNAWAY_SPEED)
+        self._snapshot = self._make_snapshot(
+            dq / dt, ds / dt, out.torque, out.linear_force, forces, stalled, runaway
+        )
+        return self._snapshot
+
+    def _step_decoupled(self, dt: float) -> Snapshot:
         cfg, st = self.config, self._state
         lim = cfg.limits
         st.rev_ref = st.rev_ref + np.clip(
@@ -261,14 +311,19 @@ class SnakeSim:
         st.theta0, st.q, st.s, st.active = lat.theta0, lat.q, s_new, lat.active
         st.time += dt
         linear_overload = scale < 1.0 - 1e-9
+        st.nut = s_new.copy()
+        n = cfg.module_count
+        wall_f = bal.force[n:]
+        out = _Forces(
+            lat.lam,
+            lat.side,
+            wall_point[0::2] + wall_point[1::2],
+            support,
+            bal.force[:n] + wall_f[0::2] + wall_f[1::2],
+            bal.velocity[:n],
+        )
         self._snapshot = self._make_snapshot(
-            rev_speed,
-            lin_speed,
-            lat.torque,
-            forces,
-            (lat, support, wall_point, bal),
-            linear_overload,
-            bal.runaway,
+            rev_speed, lin_speed, lat.torque, forces, out, linear_overload, bal.runaway
         )
         return self._snapshot
 
@@ -330,15 +385,12 @@ class SnakeSim:
             )
             lam, side = np.zeros(2 * n), np.zeros(2 * n, int)
         else:
-            lat, support_n, wall_point, bal = solved
-            lam, side = lat.lam, lat.side
+            lam, side = solved.lam, solved.side
             touching = np.abs(ky) >= 0.5 * cfg.pipe.clearance - 1e-6
             point_contact = (lam > 1e-9) | touching
             contact = point_contact[0::2] | point_contact[1::2]
-            wall_n = wall_point[0::2] + wall_point[1::2]
-            wall_f = bal.force[n:]
-            friction = bal.force[:n] + wall_f[0::2] + wall_f[1::2]
-            velocity = bal.velocity[:n]
+            wall_n, support_n = solved.wall_normal, solved.support
+            friction, velocity = solved.friction, solved.velocity
         lim = cfg.limits
         over = (np.abs(torque) >= lim.tau_max * (1 - 1e-6)) | lin_over
         overload = np.concatenate((over, [False]))
@@ -372,3 +424,21 @@ class SnakeSim:
             moving=moving,
             runaway=runaway,
         )
+
+
+@dataclass
+class _Forces:
+    lam: np.ndarray  # lateral wall force per body end
+    side: np.ndarray
+    wall_normal: np.ndarray  # per module
+    support: np.ndarray
+    friction: np.ndarray
+    velocity: np.ndarray
+
+
+def _drive(ref, cmd, effort, no_load, stall, dt):
+    """Move each motor's position towards its command at its DC-motor speed for the
+    effort it delivered in the last step (actuators.motor_speed)."""
+    direction = np.sign(cmd - ref)
+    speed = actuators.motor_speed(no_load, stall, direction * effort)
+    return ref + np.clip(cmd - ref, -speed * dt, speed * dt)

@@ -70,10 +70,34 @@ SIM = (
         max=1.0,
     ),
     ParamSpec(
+        "sim.statics",
+        "coupled",
+        "coupled: one convex program per step (joints, floor and walls together, friction "
+        "in the joint torques); decoupled: the v1 lateral-then-axial pair (rigid limit)",
+        choices=("coupled", "decoupled"),
+    ),
+    ParamSpec(
+        "sim.linear_stiffness",
+        20000.0,
+        "axial stiffness of a linear joint beyond its play (gear train, lead-screw nut, "
+        "mount); 0 = rigid",
+        "N/m",
+        min=0.0,
+        max=1e9,
+    ),
+    ParamSpec(
+        "sim.linear_backlash",
+        0.00025,
+        "total axial play of a linear joint (L12 datasheet: 0.25 mm mechanical backlash)",
+        "m",
+        min=0.0,
+        max=0.01,
+    ),
+    ParamSpec(
         "sim.linear_rated_voltage",
         6.0,
         "voltage the linear actuator's force/speed "
-        "are rated at; 0 = not scaled with supply_voltage",
+        "are rated at; 0 = not scaled with linear_supply_voltage",
         "V",
         min=0.0,
         max=48.0,
