@@ -1,8 +1,13 @@
 """The simulator confirms eq. (1): head advance per concertina cycle with ideal anchoring.
 
 Ideal anchoring = high friction and strong servos, so that no anchor slips and
-the advance is pure kinematics. The expected value is computed from the
-paper's equation in each case, never taken from a run.
+the advance is pure kinematics; in the rigid limit (sim.statics = decoupled:
+rigid linear joints, friction kept out of the joint torques), because with
+the coupled statics 20 N m servos pressing mu = 1 walls jam the linear
+joints at their 42 N stall force, as they would on the robot. The coupled
+model's advance is checked with the real robot's numbers in
+tests/test_sim_gait.py. The expected value is computed from the paper's
+equation in each case, never taken from a run.
 """
 
 import math
@@ -31,6 +36,7 @@ def ideal(d_over_l, protrusion, **extra):
             "robot.revolute_limit": 3.1416,  # the stand-in zigzag needs 2 asin(D/L)
             "robot.servo_torque": 20.0,
             "friction.mu_coulomb": 1.0,
+            "sim.statics": "decoupled",
             **extra,
         }
     )

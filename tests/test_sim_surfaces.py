@@ -1,8 +1,14 @@
 """Surfaces and slopes: whether static modules hold or slide is decided by the balance.
 
 The gaits are snake_gait's plans. Every expected outcome is computed here from
-the friction presets and the statics of the phase (capacity of the static
-modules against the resistance of the moving one), not taken from a run.
+the friction presets and the statics of the phase (static capacity of the
+standing modules against the resistance of the moving one), not taken from a
+run. The rectilinear hand statics assumes the two linear joints that move a
+module stay in step; the coupled model's DC motors slow each by its own load,
+so there the two run out of step by up to l mu m g / F_stall (1 mm here) and the
+weaker group slides (docs/sim.md, "Rectilinear locomotion"). Those cases are
+therefore asserted in the rigid limit (sim.statics = decoupled); the anchor
+case at the end runs the coupled model.
 """
 
 import math
@@ -17,11 +23,14 @@ from snake_sim.model import GRAVITY, SimConfig, SnakeSim
 DT = 0.02
 
 
-def run_plan(over, cycles=1):
+RIGID = {"sim.statics": "decoupled"}
+
+
+def run_plan(over, cycles=1, sim_over=None):
     """Drive the sim with the plan of `over`; return (head advance per cycle, least
     velocity of a module the plan holds static, per-phase module displacements, plan)."""
     plan = build_plan(resolve(over))
-    sim = SnakeSim(SimConfig.from_params(over))
+    sim = SnakeSim(SimConfig.from_params({**over, **(sim_over or {})}))
     names = list(plan.joint_names)
     approach = plan.transition(np.zeros(len(names)))
     sim.follow(names, lambda t: approach.sample(t)[0], approach.duration + 0.5, DT)
@@ -95,7 +104,7 @@ def test_rectilinear_static_modules_slide_back_exactly_when_the_balance_says(sur
     if PRESETS[surface].static_coefficient() < math.tan(a):
         pytest.skip("the whole robot slides down standing still (tan(slope) > mu_static)")
     holds = static_group_holds(surface, slope, peak_linear_speed(plan, cfg))
-    advance, back, _, _ = run_plan(over)
+    advance, back, _, _ = run_plan(over, sim_over=RIGID)
     if holds:
         assert advance == pytest.approx(0.04, rel=1e-6)
         assert back > -1e-9
@@ -121,8 +130,8 @@ def test_slippery_surfaces_lose_distance_on_a_slope_where_dry_holds(surface):
     slope = losing_slope(surface, peak) + 0.1 * (standstill - losing_slope(surface, peak))
     assert losing_slope(surface, peak) < slope < standstill
     assert static_group_holds("dry", slope, peak) and not static_group_holds(surface, slope, peak)
-    dry, dry_back, _, _ = run_plan(rectilinear("dry", slope), cycles=2)
-    slippery, back, _, _ = run_plan(rectilinear(surface, slope), cycles=2)
+    dry, dry_back, _, _ = run_plan(rectilinear("dry", slope), 2, RIGID)
+    slippery, back, _, _ = run_plan(rectilinear(surface, slope), 2, RIGID)
     assert dry == pytest.approx(0.04, rel=1e-6) and dry_back > -1e-9
     assert 0.0 < slippery < dry * (1 - 1e-3)  # still walks forward, but loses distance
     assert back < 0.0  # the standing modules slid backward

@@ -1,7 +1,7 @@
 """The robot's coupled step: the chain, its joints, the floor and the walls in one
 convex program (quasistatic.py), linearised about the current shape.
 
-Coordinates z = (x0, y0, theta0, q_1..q_{N-1}, s_1..s_{N-1}) (chain.py). Each
+State in the chain's coordinates z = (x0, y0, theta0, q, s) (chain.py). Each
 module body carries its mass at its middle (and m L^2/12 about it), rests on
 the floor at two points a quarter body length from its ends (half the support
 each), and meets the walls with its ends F_i, B_i. docs/sim.md, "The coupled
@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from snake_sim import chain
-from snake_sim.quasistatic import StepProblem, solve
+from snake_sim.quasistatic import Rows, StepProblem, solve
 
 GRAVITY = 9.80665
 REST_TOL = 1e-9  # m per step: a contact that moved less is at rest (solver accuracy ~1e-11)
@@ -38,7 +38,7 @@ class Memory:
 
     @classmethod
     def fresh(cls, n: int) -> Memory:
-        z = chain.coordinate_count(n)
+        z = 4 * n - 1  # maximal coordinates of the step (coupled.step)
         rest = np.ones(2 * n, bool)
         zero = np.zeros(2 * n)
         return cls(np.zeros(z), rest, zero, ~rest, rest.copy(), zero.copy(), ~rest, np.zeros(n))
@@ -59,94 +59,157 @@ class Coupled:
     status: str
 
 
+def _points(theta, module, offset):
+    """d x and d y / d(maximal coordinates) of points at offset behind module's F, as
+    Rows: dx = dX_i + a sin(theta_i) dTheta_i, dy = dY_i - a cos(theta_i) dTheta_i."""
+    rows = np.tile(np.arange(module.size), 2)
+    th = theta[module]
+    one = np.ones(module.size)
+    jx = Rows(rows, np.concatenate((3 * module, 3 * module + 2)),
+              np.concatenate((one, offset * np.sin(th))), module.size)  # fmt: skip
+    jy = Rows(rows, np.concatenate((3 * module + 1, 3 * module + 2)),
+              np.concatenate((one, -offset * np.cos(th))), module.size)  # fmt: skip
+    return jx, jy
+
+
+def _gram(theta, module, offset, weight, extra_turn=None):
+    """sum_k weight_k |d p_k|^2 (+ extra_turn_i dTheta_i^2) as a symmetric Rows: the
+    3 x 3 block of each point's module (points at offset behind its F)."""
+    th = theta[module]
+    sx, cy = offset * np.sin(th), -offset * np.cos(th)
+    x, y, t = 3 * module, 3 * module + 1, 3 * module + 2
+    rows = np.concatenate((x, y, t, x, t, y, t))
+    cols = np.concatenate((x, y, t, t, x, t, y))
+    turn = weight * (sx * sx + cy * cy)
+    vals = np.concatenate(
+        (weight, weight, turn, weight * sx, weight * sx, weight * cy, weight * cy)
+    )
+    if extra_turn is not None:
+        rows = np.concatenate((rows, 3 * np.arange(extra_turn.size) + 2))
+        cols = np.concatenate((cols, 3 * np.arange(extra_turn.size) + 2))
+        vals = np.concatenate((vals, extra_turn))
+    return rows, cols, vals
+
+
+def _joints(theta, ell, n):
+    """F_{j+1} = F_j - (L + s_j) e(theta_j), linearised: 2 rows per joint."""
+    j = np.arange(n - 1)
+    c, sn, arm = np.cos(theta[:-1]), np.sin(theta[:-1]), ell[:-1]
+    rx, ry = 2 * j, 2 * j + 1
+    rows = np.concatenate((rx, rx, rx, rx, ry, ry, ry, ry))
+    cols = np.concatenate(
+        (3 * j + 3, 3 * j, 3 * j + 2, 3 * n + j, 3 * j + 4, 3 * j + 1, 3 * j + 2, 3 * n + j)
+    )
+    one = np.ones(n - 1)
+    vals = np.concatenate((one, -one, -arm * sn, c, one, -one, arm * c, sn))
+    return Rows(rows, cols, vals, 2 * (n - 1))
+
+
 def step(cfg, head, theta0, q, s, rev_ref, nut, memory: Memory, dt: float) -> Coupled:
     """One step of the coupled problem from the state (head, theta0, q, s) with servo
-    references rev_ref and linear nut positions nut; cfg is a model.SimConfig."""
+    references rev_ref and linear nut positions nut; cfg is a model.SimConfig.
+
+    The program is posed in maximal coordinates (each module's front point and
+    heading, and the linear joints' lengths, tied by the joint equations), where
+    every Jacobian is local and the solver's work grows linearly with N; the
+    increments are mapped back to the chain's coordinates."""
     n = cfg.module_count
+    nq = n - 1
+    n_var = 4 * n - 1
     length, mass = cfg.module_length, cfg.module_mass
     law, pipe = cfg.friction, cfg.pipe
     theta = chain.headings(theta0, q)
     ell = chain.segment_lengths(length, s)
     px, py = chain.points(tuple(head), theta0, q, s, length)
     mods = np.arange(n)
-    # points: ends F, B (2N), floor contacts (2N), centres (N)
     ends_m = np.repeat(mods, 2)
     ends_o = np.tile([0.0, length], n)
     floor_o = np.tile([0.25 * length, 0.75 * length], n)
-    module = np.concatenate((ends_m, ends_m, mods))
-    offset = np.concatenate((ends_o, floor_o, np.full(n, 0.5 * length)))
-    jx, jy = chain.planar_jacobian(theta, ell, module, offset)
-    x = px[module] - offset * np.cos(theta[module])
-    y = py[module] - offset * np.sin(theta[module])
-    e, f, c = slice(0, 2 * n), slice(2 * n, 4 * n), slice(4 * n, 5 * n)
+    ex, ey = _points(theta, ends_m, ends_o)
+    fx, fy = _points(theta, ends_m, floor_o)
+    cx, _ = _points(theta, mods, np.full(n, 0.5 * length))
+    end_y = py[ends_m] - ends_o * np.sin(theta[ends_m])
 
-    jt = chain.heading_jacobian(n)
-    inertia = mass * (jx[c].T @ jx[c] + jy[c].T @ jy[c]) + (mass * length**2 / 12.0) * (jt.T @ jt)
-    hessian = inertia / dt**2
+    heading_idx = 3 * mods + 2
+    # inertia: the mass at the body's middle, m L^2 / 12 about it
+    inertia = _gram(theta, mods, np.full(n, 0.5 * length), np.full(n, mass),
+                    np.full(n, mass * length**2 / 12.0))  # fmt: skip
+    inertia = Rows(inertia[0], inertia[1], inertia[2], n_var)
     slope = pipe.slope
-    gradient = mass * GRAVITY * math.sin(slope) * jx[c].sum(axis=0) - inertia @ memory.dz / dt**2
+    gradient = np.bincount(cx.col, cx.val, minlength=n_var) * (mass * GRAVITY * math.sin(slope))
+    gradient = gradient - inertia.dot(memory.dz) / dt**2
+    h_rows, h_cols, h_vals = [inertia.row], [inertia.col], [inertia.val / dt**2]
 
     weight = np.full(n, mass * GRAVITY * math.cos(slope))
     support, _ = pipe.normal_forces(weight, memory.lateral)
     floor_normal = np.repeat(0.5 * support, 2)
     visc = law.viscous_coefficient
-    if visc > 0:
-        w = visc * floor_normal / dt
-        hessian = hessian + (jx[f].T * w) @ jx[f] + (jy[f].T * w) @ jy[f]
-    hessian[np.diag_indices_from(hessian)] += RIDGE * np.abs(np.diag(inertia)).max() / dt**2
+    if visc > 0:  # eq. (7): mu_v N |v| dissipates mu_v N |d|^2 / (2 dt) per step
+        r, c, v = _gram(theta, ends_m, floor_o, visc * floor_normal / dt)
+        h_rows.append(r), h_cols.append(c), h_vals.append(v)
+    h_rows.append(np.arange(n_var)), h_cols.append(np.arange(n_var))
+    h_vals.append(np.full(n_var, RIDGE * mass / dt**2))
+    hessian = Rows(np.concatenate(h_rows), np.concatenate(h_cols), np.concatenate(h_vals), n_var)
     floor_mu = _coefficient(law, memory.floor_rest, memory.floor_speed)  # -x scale: in the cone
 
-    side = np.where(y[e] >= 0.0, 1.0, -1.0)
+    side = np.where(end_y >= 0.0, 1.0, -1.0)
     half = 0.5 * pipe.clearance
     beta = pipe.wall_incline
     wall_mu = _coefficient(law, memory.wall_rest, memory.wall_speed, memory.wall_back)
     wall_mu = wall_mu + np.where(memory.wall_rest, 0.0, visc * memory.wall_speed)
     wall_mu = wall_mu / math.cos(beta)  # friction on the wall normal lambda / cos(beta)
 
-    k_rev = cfg.stiffness
-    nq = n - 1
-    rev_idx = 3 + np.arange(nq)
-    lin_idx = n + 2 + np.arange(nq)
+    j = np.arange(nq)
+    bend = Rows(np.tile(j, 2), np.concatenate((3 * j + 5, 3 * j + 2)),
+                np.repeat([1.0, -1.0], nq), nq)  # fmt: skip
+    stretch = Rows(j, 3 * n + j, np.ones(nq), nq)
+    joints = _joints(theta, ell, n)
     problem = StepProblem(
         hessian=hessian,
         gradient=gradient,
-        floor_jac=np.stack((jx[f], jy[f]), axis=1),
+        floor_jx=fx,
+        floor_jy=fy,
         floor_cap=floor_mu * floor_normal,
         floor_back=np.full(2 * n, law.backward_scale),
-        wall_normal=side[:, None] * jy[e],
-        wall_tangent=jx[e],
-        wall_gap=half - side * y[e],
+        wall_normal=ey.scaled(side),
+        wall_tangent=ex,
+        wall_gap=half - side * end_y,
         wall_mu=wall_mu,
-        spring_index=rev_idx,
+        spring_rows=bend,
         spring_offset=rev_ref - q,
-        spring_stiffness=np.full(nq, k_rev),
+        spring_stiffness=np.full(nq, cfg.stiffness),
         spring_limit=np.full(nq, cfg.limits.tau_max),
+        eq_rows=joints,
+        eq_value=np.zeros(2 * nq),
     )
-    if cfg.linear_stiffness > 0:
-        problem.dead_index = lin_idx
+    rigid = cfg.linear_stiffness <= 0
+    if rigid:
+        problem.eq_rows = joints.stacked(stretch)
+        problem.eq_value = np.concatenate((np.zeros(2 * nq), nut - s))
+    else:
+        problem.dead_rows = stretch
         problem.dead_offset = nut - s
         problem.dead_stiffness = np.full(nq, cfg.linear_stiffness)
         problem.dead_play = np.full(nq, cfg.linear_backlash)
-    else:
-        problem.fixed_index = lin_idx
-        problem.fixed_value = nut - s
     sol = solve(problem)
-    dz = sol.dz
-    lin_force = sol.dead_force if cfg.linear_stiffness > 0 else sol.fixed_force
+    dzm = sol.dz
+    dth = dzm[heading_idx]
+    dz = np.concatenate((dzm[:2], [dth[0]], np.diff(dth), dzm[3 * n :]))
+    lin_force = sol.eq_force[2 * nq :] if rigid else sol.dead_force
 
     lam = sol.wall_force
     lateral = lam[0::2] + lam[1::2]
     _, wall_normal = pipe.normal_forces(weight, lateral)
     wall_fx = sol.wall_friction
     friction_x = sol.floor_force[:, 0].reshape(n, 2).sum(axis=1) + wall_fx.reshape(n, 2).sum(axis=1)
-    floor_d = np.hypot(jx[f] @ dz, jy[f] @ dz)
-    wall_dx = jx[e] @ dz
-    touching = lam > 1e-9
+    floor_dx = fx.dot(dzm)
+    floor_d = np.hypot(floor_dx, fy.dot(dzm))
+    wall_dx = ex.dot(dzm)
     new_memory = Memory(
-        dz=dz,
+        dz=dzm,
         floor_rest=floor_d <= REST_TOL,
         floor_speed=floor_d / dt,
-        floor_back=(jx[f] @ dz) < -REST_TOL,
+        floor_back=floor_dx < -REST_TOL,
         wall_rest=np.abs(wall_dx) <= REST_TOL,
         wall_speed=np.abs(wall_dx) / dt,
         wall_back=wall_dx < -REST_TOL,
@@ -157,11 +220,11 @@ def step(cfg, head, theta0, q, s, rev_ref, nut, memory: Memory, dt: float) -> Co
         torque=sol.spring_force,
         linear_force=lin_force,
         lam=lam,
-        side=np.where(touching, side, 0.0).astype(int),
+        side=np.where(lam > 1e-9, side, 0.0).astype(int),
         wall_normal=wall_normal,
         support=support,
         friction_x=friction_x,
-        velocity_x=(jx[c] @ dz) / dt,
+        velocity_x=cx.dot(dzm) / dt,
         memory=new_memory,
         status=sol.status,
     )

@@ -5,25 +5,28 @@ program is an incremental potential in the spirit of Pang and Tedrake's convex
 quasi-static time-stepping (ICRA 2021; docs/sim.md, "The coupled step"):
 
     minimise  1/2 dz' H dz + g' dz                   inertia, viscous friction, weight
-            + sum_s  huber_s(dz[i_s] - o_s)           torque-limited servo springs
-            + sum_d  deadzone_d(dz[i_d] - o_d)        compliant joints with play
-            + sum_c  cap_c |(a_c(Jx_c dz), Jy_c dz)|  floor contacts (isotropic Coulomb disc;
-                                                      a_c(d) = d, or b_c d for d < 0 when the
-                                                      surface is asymmetric)
+            + sum_s  huber_s(a_s' dz - o_s)           torque-limited servo springs
+            + sum_d  deadzone_d(b_d' dz - o_d)        compliant joints with play
+            + sum_c  cap_c |(w_c(Jx_c dz), Jy_c dz)|  floor contacts (isotropic Coulomb disc;
+                                                      w_c(d) = d, or back_c d for d < 0 on
+                                                      an asymmetric surface)
     subject to  n_w' dz + mu_w |t_w' dz| <= gap_w     walls (Anitescu's relaxed cone)
-                dz[i_f] = v_f                         rigid joints
+                E dz = e                              joints between bodies, rigid joints
 
-Every term is convex, so the minimiser is unique and its optimality conditions
-are the force balance: the multipliers are the contact forces, and every
-generalised force (joint torques included) is J' of them. The floor friction
-term is exact Coulomb with a known normal (maximum dissipation: the force is
-cap times the unit vector opposite the displacement, or anything in the disc
-when the contact sticks). At the walls, where the normal force is unknown, the
-relaxed cone lets a sliding contact separate by mu |t' dz| per step; a
-sticking one (t' dz = 0) obeys Coulomb exactly.
+huber(e) = k e^2 / 2 up to |e| = limit / k, then limit |e| (a spring that yields
+at its stall torque); deadzone(e) = k (|e| - play/2)_+^2 / 2. Every term is
+convex, so the minimiser is unique and its optimality conditions are the force
+balance: the multipliers are the contact forces and every generalised force
+(joint torques included) is J' of them. The floor term is exact Coulomb for a
+known normal (maximum dissipation: cap times the unit vector opposite the
+displacement, or anything in the disc while the contact sticks). At the walls,
+where the normal force is unknown, the relaxed cone lets a sliding contact
+separate by mu |t' dz| per step; a sticking one (t' dz = 0) obeys Coulomb
+exactly.
 
-Solved with Clarabel (interior point, second-order cones), chosen by benchmark
-(docs/sim.md, "Numerics").
+Matrices are dense arrays or Rows (sparse triplets); the program is handed to Clarabel
+(interior point, second-order cones), chosen by benchmark (docs/sim.md,
+"Numerics").
 """
 
 from __future__ import annotations
@@ -34,31 +37,70 @@ import clarabel
 import numpy as np
 from scipy import sparse
 
-TOL = 1e-10
-MIN_WEIGHT = 1e-12  # a cost coefficient below this is dropped (would leave a free variable)
+TOL = 1e-12  # the step's costs are ~1e-4 J: an absolute gap of 1e-12 is 1e-8 of them
+MIN_WEIGHT = 1e-12  # floor for cost coefficients (a zero one would leave a variable free)
+
+
+@dataclass(frozen=True)
+class Rows:
+    """A sparse matrix as (row, col, value) triplets: cheap to build and stack per
+    step (scipy.sparse's constructors cost more than the solve at these sizes)."""
+
+    row: np.ndarray
+    col: np.ndarray
+    val: np.ndarray
+    count: int  # number of rows
+
+    @classmethod
+    def of(cls, m, n: int) -> Rows:
+        if m is None:
+            return cls(np.zeros(0, int), np.zeros(0, int), np.zeros(0), 0)
+        if isinstance(m, Rows):
+            return m
+        m = np.atleast_2d(np.asarray(m, dtype=float))
+        r, c = np.nonzero(m)
+        return cls(r, c, m[r, c], m.shape[0])
+
+    def scaled(self, factor) -> Rows:
+        """Each row times factor[row] (a scalar for all)."""
+        f = np.asarray(factor, dtype=float)
+        return Rows(self.row, self.col, self.val * (f[self.row] if f.ndim else f), self.count)
+
+    def stacked(self, *others: Rows) -> Rows:
+        rows, cols, vals, count = [self.row], [self.col], [self.val], self.count
+        for o in others:
+            rows.append(o.row + count)
+            cols.append(o.col)
+            vals.append(o.val)
+            count += o.count
+        return Rows(np.concatenate(rows), np.concatenate(cols), np.concatenate(vals), count)
+
+    def dot(self, x: np.ndarray) -> np.ndarray:
+        return np.bincount(self.row, weights=self.val * x[self.col], minlength=self.count)
 
 
 @dataclass
 class StepProblem:
-    hessian: np.ndarray  # (n, n), symmetric positive semidefinite
+    hessian: object  # (n, n), symmetric (both triangles) positive definite
     gradient: np.ndarray  # (n,)
-    floor_jac: np.ndarray = field(default_factory=lambda: np.zeros((0, 2, 0)))  # (C, 2, n)
+    floor_jx: object = None  # (C, n) x displacement of each floor contact
+    floor_jy: object = None  # (C, n)
     floor_cap: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (C,) mu N
-    floor_back: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (C,) scale for -x
-    wall_normal: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # (W, n)
-    wall_tangent: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # (W, n)
-    wall_gap: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (W,)
-    wall_mu: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (W,)
-    spring_index: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    floor_back: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (C,) -x scale
+    wall_normal: object = None  # (W, n) gap decrease per dz
+    wall_tangent: object = None  # (W, n)
+    wall_gap: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    wall_mu: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    spring_rows: object = None  # (S, n): e_s = row . dz - offset
     spring_offset: np.ndarray = field(default_factory=lambda: np.zeros(0))
     spring_stiffness: np.ndarray = field(default_factory=lambda: np.zeros(0))
     spring_limit: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    dead_index: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    dead_rows: object = None  # (D, n)
     dead_offset: np.ndarray = field(default_factory=lambda: np.zeros(0))
     dead_stiffness: np.ndarray = field(default_factory=lambda: np.zeros(0))
     dead_play: np.ndarray = field(default_factory=lambda: np.zeros(0))  # total play
-    fixed_index: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
-    fixed_value: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    eq_rows: object = None  # (E, n)
+    eq_value: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 @dataclass
@@ -67,10 +109,11 @@ class StepSolution:
     floor_force: np.ndarray  # (C, 2) friction force on each floor contact
     wall_force: np.ndarray  # (W,) normal force, >= 0, along -normal
     wall_friction: np.ndarray  # (W,) friction force along +tangent
-    spring_force: np.ndarray  # (S,) generalised force of each spring on its coordinate
+    spring_force: np.ndarray  # (S,) force of each spring along its row (restoring)
     dead_force: np.ndarray  # (D,)
-    fixed_force: np.ndarray  # (F,) generalised force holding each rigid coordinate
+    eq_force: np.ndarray  # (E,) force holding each equality along its row
     status: str
+    iterations: int
 
 
 def _settings() -> clarabel.DefaultSettings:
@@ -79,129 +122,134 @@ def _settings() -> clarabel.DefaultSettings:
     s.presolve_enable = False
     s.tol_gap_abs = s.tol_gap_rel = s.tol_feas = TOL
     s.tol_ktratio = 1e-8
-    s.max_iter = 60
+    s.max_iter = 80
     return s
 
 
 _SETTINGS = _settings()
 
 
+class _Blocks:
+    """Rows of the constraint matrix as COO triplets, stacked in order."""
+
+    def __init__(self, nx: int):
+        self.nx = nx
+        self.rows, self.cols, self.vals, self.rhs = [], [], [], []
+        self.count = 0
+
+    def add(self, m: Rows, rhs) -> None:
+        """Rows m (on the dz columns), starting a new row block."""
+        self.rows.append(m.row + self.count)
+        self.cols.append(m.col)
+        self.vals.append(m.val)
+        self.rhs.append(np.asarray(rhs, dtype=float))
+        self.count += m.count
+
+    def entries(self, rows, cols, vals) -> None:
+        """Extra entries in rows of the block just added (relative row numbers)."""
+        start = self.count - self.rhs[-1].size
+        self.rows.append(np.asarray(rows) + start)
+        self.cols.append(np.asarray(cols))
+        self.vals.append(np.broadcast_to(np.asarray(vals, dtype=float), np.shape(rows)))
+
+    def matrix(self):
+        shape = (self.count, self.nx)
+        a = sparse.csc_matrix(
+            (np.concatenate(self.vals), (np.concatenate(self.rows), np.concatenate(self.cols))),
+            shape=shape,
+        )
+        return a, np.concatenate(self.rhs)
+
+
 def solve(p: StepProblem) -> StepSolution:
     """Minimise the step's potential; return the increment and every contact force."""
     n = p.gradient.size
-    ns, nd, nc, nw, nf = (
-        p.spring_index.size,
-        p.dead_index.size,
-        p.floor_cap.size,
-        p.wall_gap.size,
-        p.fixed_index.size,
-    )
-    cap = np.maximum(p.floor_cap, 0.0)
-    use_floor = cap > MIN_WEIGHT
-    nc_used = int(use_floor.sum())
-    back = p.floor_back[use_floor] if p.floor_back.size else np.ones(nc_used)
+    springs, dead, eq = (Rows.of(m, n) for m in (p.spring_rows, p.dead_rows, p.eq_rows))
+    fjx, fjy = Rows.of(p.floor_jx, n), Rows.of(p.floor_jy, n)
+    wn, wt = Rows.of(p.wall_normal, n), Rows.of(p.wall_tangent, n)
+    ns, nd, ne, nc, nw = springs.count, dead.count, eq.count, fjx.count, wn.count
+    cap = np.maximum(p.floor_cap, MIN_WEIGHT)
+    back = p.floor_back if p.floor_back.size else np.ones(nc)
     # variables: dz | p_s (spring part) | t_s (yield part) | u_d (beyond the play)
     #            | t_c (friction epigraph) | w_c (|x displacement|, scaled for -x)
     o_p, o_t, o_u, o_c = n, n + ns, n + 2 * ns, n + 2 * ns + nd
-    o_w = o_c + nc_used
-    nx = o_w + nc_used
+    o_w = o_c + nc
+    nx = o_w + nc
     diag = np.concatenate(
         (
-            np.zeros(n),
             np.maximum(p.spring_stiffness, MIN_WEIGHT),
             np.zeros(ns),
             np.maximum(p.dead_stiffness, MIN_WEIGHT),
-            np.zeros(2 * nc_used),
         )
     )
-    big_p = np.diag(diag)
-    big_p[:n, :n] += p.hessian
+    h = Rows.of(p.hessian, n)
+    keep = h.row <= h.col
+    aux = np.arange(n, n + diag.size)
+    big_p = sparse.csc_matrix(
+        (
+            np.concatenate((h.val[keep], diag)),
+            (np.concatenate((h.row[keep], aux)), np.concatenate((h.col[keep], aux))),
+        ),
+        shape=(nx, nx),
+    )
     q = np.concatenate(
         (
             p.gradient,
             np.zeros(ns),
             np.maximum(p.spring_limit, MIN_WEIGHT),
             np.zeros(nd),
-            cap[use_floor],
-            np.zeros(nc_used),
+            cap,
+            np.zeros(nc),
         )
     )
-    jac = p.floor_jac[use_floor]
-    rows, rhs = [], []
-    # zero cone: rigid coordinates
-    a_fix = np.zeros((nf, nx))
-    a_fix[np.arange(nf), p.fixed_index] = 1.0
-    rows.append(a_fix)
-    rhs.append(p.fixed_value)
-    # nonnegative cone: springs (|e - p| <= t), dead zones (|e - u| <= play/2), walls,
-    # floor x displacement (w >= dx, w >= -b dx)
-    a_s = np.zeros((2 * ns, nx))
+    blocks = _Blocks(nx)
+    blocks.add(eq, p.eq_value)  # zero cone
+    # nonnegative cone: springs |e - p| <= t, dead zones |e - u| <= play/2, walls,
+    # floor x displacement (w >= dx, w >= -back dx)
     r = np.arange(ns)
-    for sign, off in ((1.0, 0), (-1.0, ns)):
-        a_s[off + r, p.spring_index] = sign
-        a_s[off + r, o_p + r] = -sign
-        a_s[off + r, o_t + r] = -1.0
-    rows.append(a_s)
-    rhs.append(np.concatenate((p.spring_offset, -p.spring_offset)))
-    a_d = np.zeros((2 * nd, nx))
+    blocks.add(
+        springs.stacked(springs.scaled(-1.0)), np.concatenate((p.spring_offset, -p.spring_offset))
+    )
+    blocks.entries(
+        np.concatenate((r, ns + r)), np.concatenate((o_p + r, o_p + r)), np.repeat([-1.0, 1.0], ns)
+    )
+    blocks.entries(np.concatenate((r, ns + r)), np.concatenate((o_t + r, o_t + r)), -1.0)
     r = np.arange(nd)
-    for sign, off in ((1.0, 0), (-1.0, nd)):
-        a_d[off + r, p.dead_index] = sign
-        a_d[off + r, o_u + r] = -sign
-    rows.append(a_d)
     half = 0.5 * p.dead_play
-    rhs.append(np.concatenate((p.dead_offset + half, -p.dead_offset + half)))
-    a_w = np.zeros((2 * nw, nx))
-    if nw:
-        fric = p.wall_mu[:, None] * p.wall_tangent
-        a_w[:nw, :n] = p.wall_normal + fric
-        a_w[nw:, :n] = p.wall_normal - fric
-    rows.append(a_w)
-    rhs.append(np.concatenate((p.wall_gap, p.wall_gap)))
-    a_x = np.zeros((2 * nc_used, nx))
-    r = np.arange(nc_used)
-    a_x[:nc_used, :n] = jac[:, 0, :]
-    a_x[nc_used:, :n] = -back[:, None] * jac[:, 0, :]
-    a_x[r, o_w + r] = -1.0
-    a_x[nc_used + r, o_w + r] = -1.0
-    rows.append(a_x)
-    rhs.append(np.zeros(2 * nc_used))
-    # second-order cones: (t_c, w_c, Jy_c dz)
-    a_c = np.zeros((3 * nc_used, nx))
-    a_c[3 * r, o_c + r] = -1.0
-    a_c[3 * r + 1, o_w + r] = -1.0
-    a_c[3 * r + 2, :n] = -jac[:, 1, :]
-    rows.append(a_c)
-    rhs.append(np.zeros(3 * nc_used))
-    a = sparse.csc_matrix(np.vstack(rows))
-    b = np.concatenate(rhs)
+    blocks.add(
+        dead.stacked(dead.scaled(-1.0)),
+        np.concatenate((p.dead_offset + half, half - p.dead_offset)),
+    )
+    blocks.entries(
+        np.concatenate((r, nd + r)), np.concatenate((o_u + r, o_u + r)), np.repeat([-1.0, 1.0], nd)
+    )
+    mu_t = wt.scaled(p.wall_mu)
+    plus_rows = wn.stacked(mu_t)
+    plus_rows = Rows(plus_rows.row % max(nw, 1), plus_rows.col, plus_rows.val, nw)  # n + mu t
+    minus_rows = wn.stacked(mu_t.scaled(-1.0))
+    minus_rows = Rows(minus_rows.row % max(nw, 1), minus_rows.col, minus_rows.val, nw)
+    blocks.add(plus_rows.stacked(minus_rows), np.concatenate((p.wall_gap, p.wall_gap)))
+    r = np.arange(nc)
+    blocks.add(fjx.stacked(fjx.scaled(-back)), np.zeros(2 * nc))
+    blocks.entries(np.concatenate((r, nc + r)), np.concatenate((o_w + r, o_w + r)), -1.0)
+    # second-order cones (t_c, w_c, Jy_c dz), interleaved per contact
+    blocks.add(Rows(3 * fjy.row + 2, fjy.col, -fjy.val, 3 * nc), np.zeros(3 * nc))
+    blocks.entries(np.concatenate((3 * r, 3 * r + 1)), np.concatenate((o_c + r, o_w + r)), -1.0)
+    a, b = blocks.matrix()
     cones = []
-    if nf:
-        cones.append(clarabel.ZeroConeT(nf))
-    n_nonneg = 2 * ns + 2 * nd + 2 * nw + 2 * nc_used
+    if ne:
+        cones.append(clarabel.ZeroConeT(ne))
+    n_nonneg = 2 * (ns + nd + nw + nc)
     if n_nonneg:
         cones.append(clarabel.NonnegativeConeT(n_nonneg))
-    cones += [clarabel.SecondOrderConeT(3)] * nc_used
-    solver = clarabel.DefaultSolver(sparse.csc_matrix(np.triu(big_p)), q, a, b, cones, _SETTINGS)
-    sol = solver.solve()
+    cones += [clarabel.SecondOrderConeT(3)] * nc
+    sol = clarabel.DefaultSolver(big_p, q, a, b, cones, _SETTINGS).solve()
     x = np.asarray(sol.x)
     z = np.asarray(sol.z)
-    status = str(sol.status)
-    k = 0
-    z_fix = z[k : k + nf]
-    k += nf
-    z_s = z[k : k + 2 * ns]
-    k += 2 * ns
-    z_d = z[k : k + 2 * nd]
-    k += 2 * nd
-    z_w = z[k : k + 2 * nw]
-    k += 2 * nw
-    z_x = z[k : k + 2 * nc_used]
-    k += 2 * nc_used
-    z_c = z[k:].reshape(nc_used, 3)
-    floor = np.zeros((nc, 2))
-    floor[use_floor, 0] = back * z_x[nc_used:] - z_x[:nc_used]
-    floor[use_floor, 1] = z_c[:, 2]
+    parts = np.cumsum([ne, 2 * ns, 2 * nd, 2 * nw, 2 * nc])
+    z_e, z_s, z_d, z_w, z_x, z_c = np.split(z, parts)
+    z_c = z_c.reshape(nc, 3)
+    floor = np.column_stack((back * z_x[nc:] - z_x[:nc], z_c[:, 2]))
     plus, minus = z_w[:nw], z_w[nw:]
     return StepSolution(
         dz=x[:n],
@@ -210,6 +258,7 @@ def solve(p: StepProblem) -> StepSolution:
         wall_friction=p.wall_mu * (minus - plus),
         spring_force=z_s[ns:] - z_s[:ns],
         dead_force=z_d[nd:] - z_d[:nd],
-        fixed_force=-z_fix,
-        status=status,
+        eq_force=-z_e,
+        status=str(sol.status),
+        iterations=int(sol.iterations),
     )
