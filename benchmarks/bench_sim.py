@@ -2,7 +2,10 @@
 and of the kinematic_sim node in fast mode through the graph.
 
 Core: the stand-in concertina drive (snake_sim.keyposes) on the default dry
-rectangular pipe, 100 Hz steps; real-time factor = simulated / wall seconds.
+rectangular pipe, 100 Hz steps; real-time factor = simulated / wall seconds;
+the coupled statics (default) against the v1 decoupled statics at N = 8 in
+the same run, and the coupled step's time split between Clarabel and the
+program's assembly in Python (CPU time).
 Node: kinematic_sim with use_sim_time (fast mode, owns /clock), step-locked to
 gait_planner's 100 Hz command stream (both separate processes), against the
 same node running alone (nobody to wait for) in the same run.
@@ -25,8 +28,8 @@ CORE_SIM_S = 6.0
 WINDOW_S = 6.0
 
 
-def core_rtf(n: int) -> float:
-    cfg = SimConfig.from_params({"robot.module_count": n})
+def core_rtf(n: int, statics: str = "coupled") -> float:
+    cfg = SimConfig.from_params({"robot.module_count": n, "sim.statics": statics})
     sim = SnakeSim(cfg)
     keys = concertina_keyposes(n, 3, cfg.pipe.clearance, cfg.module_length, 0.05)
     drive = KeyposeDrive(keys, cfg.limits.omega_max, cfg.limits.speed_max)
@@ -37,6 +40,34 @@ def core_rtf(n: int) -> float:
         sim.set_command(names, drive.command(i * DT))
         sim.step(DT)
     return CORE_SIM_S / (time.perf_counter() - start)
+
+
+def solver_share(n: int) -> float:
+    """Fraction of the coupled step's CPU time spent inside Clarabel."""
+    from snake_sim import quasistatic
+
+    inner = [0.0]
+    original = quasistatic.clarabel.DefaultSolver
+
+    class Timed:
+        def __init__(self, *args):
+            t = time.process_time()
+            self.solver = original(*args)
+            inner[0] += time.process_time() - t
+
+        def solve(self):
+            t = time.process_time()
+            out = self.solver.solve()
+            inner[0] += time.process_time() - t
+            return out
+
+    quasistatic.clarabel.DefaultSolver = Timed
+    try:
+        start = time.process_time()
+        core_rtf(n)
+        return inner[0] / (time.process_time() - start)
+    finally:
+        quasistatic.clarabel.DefaultSolver = original
 
 
 def node_rtf(with_planner: bool) -> float:
@@ -74,6 +105,14 @@ def run() -> list[dict]:
     # cost per simulated second ~ N^p
     p = np.polyfit(np.log(SIZES), np.log([1.0 / rtf[n] for n in SIZES]), 1)[0]
     rows.append(_row("sim core", "cost growth exponent p (cost ~ N^p)", p, "", "linear (p=1)", p))
+    v1 = core_rtf(8, "decoupled")
+    rows.append(
+        _row("sim core", "real-time factor N=8, v1 decoupled", v1, "x", "coupled N=8", rtf[8] / v1)
+    )
+    share = solver_share(8)
+    rows.append(
+        _row("sim core", "coupled N=8: Clarabel share of step CPU", share, "", "whole step", share)
+    )
     alone = node_rtf(with_planner=False)
     locked = node_rtf(with_planner=True)
     rows.append(

@@ -6,3 +6,10 @@ python3-mcap:
   debian:
     pip:
       packages: [mcap]
+python3-clarabel:
+  ubuntu:
+    pip:
+      packages: [clarabel]
+  debian:
+    pip:
+      packages: [clarabel]

@@ -19,6 +19,8 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-clarabel</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -176,3 +176,55 @@ def test_the_linear_actuator_slows_with_its_load_as_a_dc_motor():
         load = 0.40 * 0.271 * GRAVITY
         assert snap.joint_velocity[2] == pytest.approx(v0 * (1 - load / stall), rel=1e-4)
         assert snap.joint_effort[2] == pytest.approx(load, rel=1e-4)
+
+
+def pressed_module(push, torque=1.0, mu=0.4, length=0.13, clearance=0.04, mass=0.271):
+    """One module spanning the pipe, F on the +D/2 wall and B on the -D/2 wall, turned
+    into them by a servo at its stall torque (a spring commanded 0.2 rad beyond), on
+    two floor points, pushed towards -x at B by the chain behind it. Coordinates:
+    the module centre's (x, y) and its heading; F = c + (a, b), B = c - (a, b)."""
+    dt = 0.01
+    phi = math.asin(clearance / length)
+    a, b = 0.5 * length * math.cos(phi), 0.5 * length * math.sin(phi)
+    weight = mass * GRAVITY
+    inertia = np.diag([mass, mass, mass * length**2 / 12]) / dt**2
+    return StepProblem(
+        hessian=inertia,
+        gradient=np.array([push, 0.0, push * b]),  # potential P dB_x, dB_x = dx + b dth
+        floor_jx=np.array([[1.0, 0.0, -0.5 * b], [1.0, 0.0, 0.5 * b]]),
+        floor_jy=np.array([[0.0, 1.0, 0.5 * a], [0.0, 1.0, -0.5 * a]]),
+        floor_cap=np.full(2, 0.5 * mu * weight),
+        wall_normal=np.array([[0.0, 1.0, a], [0.0, -1.0, a]]),  # dF_y, -dB_y
+        wall_tangent=np.array([[1.0, 0.0, -b], [1.0, 0.0, b]]),  # dF_x, dB_x
+        wall_gap=np.zeros(2),
+        wall_mu=np.full(2, mu),
+        spring_rows=np.array([[0.0, 0.0, 1.0]]),
+        spring_offset=np.array([0.2]),
+        spring_stiffness=np.array([torque / 0.05]),
+        spring_limit=np.array([torque]),
+    ), (a, b, weight)
+
+
+def test_a_module_pressed_between_the_walls_holds_up_to_the_hand_force_then_slips():
+    """By hand, at the onset of a slide towards -x (every friction at mu times its
+    normal, along +x): the walls' lateral forces balance, lambda_F = lambda_B = lambda;
+    moments about the centre: tau - lambda (a + mu b) - lambda (a - mu b) - b P = 0,
+    so lambda = (tau - b P) / (2 a): the push at B unloads the servo's wedge (the
+    torque coupling); along x: P = 2 mu lambda + mu W. Hence
+        P* = mu (tau / a + W) / (1 + mu b / a),
+    below the decoupled mu (tau / a + W) that ignores friction's moments."""
+    mu, torque = 0.4, 1.0
+    _, (a, b, weight) = pressed_module(0.0)
+    p_star = mu * (torque / a + weight) / (1 + mu * b / a)
+    decoupled = mu * (torque / a + weight)
+    assert decoupled > 1.1 * p_star  # the coupling is first order here
+    for push in np.linspace(0.2, 0.99, 5) * p_star:
+        sol = solve(pressed_module(push)[0])
+        assert np.abs(sol.dz[:2]).max() < 1e-9, push  # holds: nothing moves
+        assert sol.spring_force[0] == pytest.approx(torque, rel=1e-6)
+    for push in (1.01 * p_star, 0.5 * (p_star + decoupled)):
+        sol = solve(pressed_module(push)[0])
+        assert sol.dz[0] < -1e-7, push  # slips towards -x, though decoupled would hold
+        lam = (torque - b * push) / (2 * a)
+        assert sol.wall_force == pytest.approx([lam, lam], rel=1e-4)
+        assert sol.wall_friction == pytest.approx([mu * lam, mu * lam], rel=1e-4)

@@ -174,10 +174,20 @@ def test_a_refused_command_keeps_the_last_setpoint():
     for _ in range(100):
         snap = sim.step(0.01)
     assert snap.linear_setpoint[0] == 0.01
-    # The joint short of its nut by at most what the head's friction (mu m g, dry) can
-    # hold on its spring, plus half its play: nowhere near the refused 0.02.
-    lag = 0.40 * cfg.module_mass * 9.80665 / cfg.linear_stiffness + 0.5 * cfg.linear_backlash
-    assert 0.01 - lag - 1e-9 <= snap.joint_position[3] <= 0.01 + 1e-9
+    assert snap.joint_position[3] == pytest.approx(0.01)
+
+
+def test_a_compliant_joint_ends_short_of_its_setpoint_by_what_friction_holds():
+    """Compliant, with play: the head's friction (mu m g, dry) holds the joint's spring
+    at most mu m g / k + b/2 short of its nut once the nut has stopped."""
+    over = {"robot.module_count": 4, "sim.linear_stiffness": 2e4, "sim.linear_backlash": 2.5e-4}
+    cfg = SimConfig.from_params(over)
+    sim = SnakeSim(cfg)
+    sim.set_command(NAMES, [0, 0, 0, 0.01, 0, 0])
+    for _ in range(100):
+        snap = sim.step(0.01)
+    lag = 0.40 * cfg.module_mass * 9.80665 / 2e4 + 0.5 * 2.5e-4
+    assert 0.01 - lag - 1e-9 <= snap.joint_position[3] < 0.01 - 0.5 * lag
 
 
 # sensor ---------------------------------------------------------------------------------

@@ -29,6 +29,7 @@ NODE_EXECUTABLES = {
 ROSDEP_OF_IMPORT = {
     "numpy": "python3-numpy",
     "scipy": "python3-scipy",
+    "clarabel": "python3-clarabel",
     "matplotlib": "python3-matplotlib",
     "yaml": "python3-yaml",
     "serial": "python3-serial",

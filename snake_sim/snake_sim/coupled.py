@@ -120,7 +120,7 @@ def step(cfg, head, theta0, q, s, rev_ref, nut, memory: Memory, dt: float) -> Co
     law, pipe = cfg.friction, cfg.pipe
     theta = chain.headings(theta0, q)
     ell = chain.segment_lengths(length, s)
-    px, py = chain.points(tuple(head), theta0, q, s, length)
+    _, py = chain.points(tuple(head), theta0, q, s, length)
     mods = np.arange(n)
     ends_m = np.repeat(mods, 2)
     ends_o = np.tile([0.0, length], n)

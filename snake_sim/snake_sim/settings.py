@@ -78,17 +78,18 @@ SIM = (
     ),
     ParamSpec(
         "sim.linear_stiffness",
-        20000.0,
+        0.0,
         "axial stiffness of a linear joint beyond its play (gear train, lead-screw nut, "
-        "mount); 0 = rigid",
+        "mount); 0 = rigid (default: no measured value; 2e4 is an engineering estimate)",
         "N/m",
         min=0.0,
         max=1e9,
     ),
     ParamSpec(
         "sim.linear_backlash",
-        0.00025,
-        "total axial play of a linear joint (L12 datasheet: 0.25 mm mechanical backlash)",
+        0.0,
+        "total axial play of a compliant linear joint (L12 datasheet: 0.00025, 0.25 mm "
+        "mechanical backlash; default 0, see docs/sim.md Joints)",
         "m",
         min=0.0,
         max=0.01,
