@@ -117,17 +117,16 @@ def test_a_straight_robot_on_a_slope_sticks_while_tan_a_is_below_mu_static():
 
 
 def test_beyond_mu_static_it_breaks_away_and_slides_with_the_kinetic_law():
-    """Contact memory: the first step meets the static capacity mu_s N (the contacts
-    were at rest), every later one the kinetic mu_c N. Backward Euler on the rigid
-    body: v_1 = g (sin a - mu_s cos a) dt, v_k = v_{k-1} + g (sin a - mu_c cos a) dt,
+    """Contact memory: the static capacity mu_s N decides that the resting contacts
+    break away; from that first step on they slide under the kinetic mu_c N.
+    Backward Euler on the rigid body: v_k = v_{k-1} + g (sin a - mu_c cos a) dt,
     x_n = -dt sum v_k."""
     slope, dt, steps = math.degrees(math.atan(0.45)) + 1.0, 0.01, 30
     a = math.radians(slope)
     sim = straight_on_slope(slope, **STICTION)
     v, x = 0.0, 0.0
-    for k in range(steps):
-        mu = 0.45 if k == 0 else 0.30
-        v += GRAVITY * (math.sin(a) - mu * math.cos(a)) * dt
+    for _ in range(steps):
+        v += GRAVITY * (math.sin(a) - 0.30 * math.cos(a)) * dt
         x -= v * dt
         snap = sim.step(dt)
     assert snap.head_x == pytest.approx(x, rel=1e-4)
@@ -224,7 +223,15 @@ def test_a_module_pressed_between_the_walls_holds_up_to_the_hand_force_then_slip
         assert sol.spring_force[0] == pytest.approx(torque, rel=1e-6)
     for push in (1.01 * p_star, 0.5 * (p_star + decoupled)):
         sol = solve(pressed_module(push)[0])
-        assert sol.dz[0] < -1e-7, push  # slips towards -x, though decoupled would hold
+        dx, dy, dth = sol.dz
+        assert dx < -1e-7, push  # slips towards -x, though decoupled would hold
+        # Anitescu's relaxed cone: each sliding wall contact moves off its wall by mu
+        # times its slip (F: dF_y = dy + a dth = -mu |dF_x|; B likewise), here by a
+        # small clockwise turn; the module's inertia against that turn and sideways
+        # shift takes ~1 % of the wall forces, so they match the onset's
+        # lambda = (tau - b P) / (2 a) to 2 % (docs/sim.md, "Why this formulation").
+        assert dy + a * dth == pytest.approx(-mu * abs(dx - b * dth), rel=1e-4)
+        assert -(dy - a * dth) == pytest.approx(-mu * abs(dx + b * dth), rel=1e-4)
         lam = (torque - b * push) / (2 * a)
-        assert sol.wall_force == pytest.approx([lam, lam], rel=1e-4)
-        assert sol.wall_friction == pytest.approx([mu * lam, mu * lam], rel=1e-4)
+        assert sol.wall_force == pytest.approx([lam, lam], rel=2e-2)
+        assert sol.wall_friction == pytest.approx(mu * sol.wall_force, rel=1e-6)

@@ -20,6 +20,7 @@ from snake_sim.quasistatic import Rows, StepProblem, solve
 
 GRAVITY = 9.80665
 REST_TOL = 1e-9  # m per step: a contact that moved less is at rest (solver accuracy ~1e-11)
+KINETIC_ITERATIONS = 4
 RIDGE = 1e-9  # relative to the inertia's diagonal: keeps the program strictly convex
 
 
@@ -192,6 +193,26 @@ def step(cfg, head, theta0, q, s, rev_ref, nut, memory: Memory, dt: float) -> Co
         problem.dead_stiffness = np.full(nq, cfg.linear_stiffness)
         problem.dead_play = np.full(nq, cfg.linear_backlash)
     sol = solve(problem)
+    # Contact memory: the static capacity decides whether a resting contact breaks
+    # away; a contact that slides in this step does so under its kinetic law at this
+    # step's speed (the Stribeck decay, the stiction drop), found by a fixed point of
+    # a few solves. Nothing to do for Coulomb and viscous, whose capacity at rest is
+    # the kinetic mu_c.
+    for _ in range(KINETIC_ITERATIONS):
+        floor_v = np.hypot(fx.dot(sol.dz), fy.dot(sol.dz)) / dt
+        wall_v = np.abs(ex.dot(sol.dz)) / dt
+        new_floor = _coefficient(law, floor_v * dt <= REST_TOL, floor_v)
+        new_wall = _coefficient(law, wall_v * dt <= REST_TOL, wall_v, memory.wall_back)
+        new_wall = (new_wall + np.where(wall_v * dt <= REST_TOL, 0.0, visc * wall_v)) / math.cos(
+            beta
+        )
+        change = max(np.abs(new_floor - floor_mu).max(), np.abs(new_wall - wall_mu).max())
+        if change <= 1e-6 * max(law.mu_static, law.mu_coulomb):
+            break
+        floor_mu, wall_mu = new_floor, new_wall
+        problem.floor_cap = floor_mu * floor_normal
+        problem.wall_mu = wall_mu
+        sol = solve(problem)
     dzm = sol.dz
     dth = dzm[heading_idx]
     dz = np.concatenate((dzm[:2], [dth[0]], np.diff(dth), dzm[3 * n :]))
@@ -201,8 +222,10 @@ def step(cfg, head, theta0, q, s, rev_ref, nut, memory: Memory, dt: float) -> Co
     lateral = lam[0::2] + lam[1::2]
     _, wall_normal = pipe.normal_forces(weight, lateral)
     wall_fx = sol.wall_friction
-    friction_x = sol.floor_force[:, 0].reshape(n, 2).sum(axis=1) + wall_fx.reshape(n, 2).sum(axis=1)
     floor_dx = fx.dot(dzm)
+    # the viscous part of the floor friction lives in the quadratic term, not a multiplier
+    floor_fx = sol.floor_force[:, 0] - visc * floor_normal * floor_dx / dt
+    friction_x = floor_fx.reshape(n, 2).sum(axis=1) + wall_fx.reshape(n, 2).sum(axis=1)
     floor_d = np.hypot(floor_dx, fy.dot(dzm))
     wall_dx = ex.dot(dzm)
     new_memory = Memory(
