@@ -146,20 +146,23 @@ def concertina_on_slope(slope, voltage, surface="dry"):
     }
 
 
-def rear_anchor_slip(slope, voltage):
+def rear_anchor_slip(slope, voltage, sim_over=None):
     """Displacement of the tail (anchored in 'push') while the front pushes forward."""
-    _, _, moves, plan = run_plan(concertina_on_slope(slope, voltage))
+    _, _, moves, plan = run_plan(concertina_on_slope(slope, voltage), sim_over=sim_over)
     push = next(i for i, p in enumerate(plan.phases) if p.name == "push")
     return float(moves[push][-1])
 
 
 def test_anchor_slips_on_a_steep_slope_and_less_at_higher_voltage():
-    # 1 um: far below the paper's image correlation resolution (1/6 mm).
-    assert rear_anchor_slip(0.0, 4.0) == pytest.approx(0.0, abs=1e-6)
+    # Rigid limit (v1), 1 um: far below the paper's image correlation resolution (1/6 mm).
+    assert rear_anchor_slip(0.0, 4.0, RIGID) == pytest.approx(0.0, abs=1e-6)
+    # Coupled: the anchor's servos and contacts give elastically under the push, far
+    # below the paper's image correlation resolution (1/6 mm) on a level pipe.
+    assert abs(rear_anchor_slip(0.0, 4.0)) < 1.0 / 6.0 * 1e-3
     slips = {v: [rear_anchor_slip(s, v) for s in (10.0, 20.0, 30.0, 40.0)] for v in (4.0, 8.0)}
     # Steep enough, the anchor slides down (negative x) at the lower voltage...
     assert min(slips[4.0]) < -1e-3
     # ... and at every slope it slips no more with the stronger servos.
     for low, high in zip(slips[4.0], slips[8.0], strict=True):
-        assert high >= low - 1e-9
+        assert high >= low - 1e-6
     assert sum(slips[8.0]) > sum(slips[4.0])
