@@ -16,6 +16,9 @@ pytestmark = pytest.mark.integration
 
 NS = "/snake"
 IDEAL = {"robot.servo_torque": 20.0, "friction.mu_coulomb": 1.0}
+# Ideal anchoring is the rigid limit (docs/sim.md): in the coupled statics 20 N m
+# servos pressing mu = 1 walls jam the linear joints at their stall force.
+RIGID = {"sim.statics": "decoupled"}
 
 
 def eq1(d=0.12, w=0.08, length=0.13, protrusion=0.05):
@@ -57,7 +60,8 @@ def test_locomote_goal_moves_the_simulated_robot_by_eq1(graph):
     graph.subscription(BodyState, f"{NS}/body_state", on_body, 1000)
     clock = graph.subscribe("/clock", Clock)
     gait = graph.subscribe(f"{NS}/gait_state", GaitState, qos=1000)
-    graph.start("kinematic_sim", params=params).wait_for_output("ready", timeout=30)
+    sim_params = {**params, **RIGID}
+    graph.start("kinematic_sim", params=sim_params).wait_for_output("ready", timeout=30)
     # Closed loop (gait_planner's default): each phase starts when joint_states show
     # the previous one done, so the sim's measured joints pace the gait.
     graph.start("gait_planner", params=params)

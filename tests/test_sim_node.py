@@ -230,7 +230,9 @@ def test_fast_mode_time_waits_for_the_commanders_first_command(graph):
     commanding.set()
     wait_until(lambda: any(seconds(c.clock) >= 0.5 for c in list(clocks)), 30, "sim time to run")
     by_stamp = {round(seconds(b.header.stamp), 6): b.head_x for b in list(heads)}
-    assert by_stamp[0.01] == 0.0  # nothing moved before our first command
+    # nothing moved before our first command (the step's interior-point solve leaves
+    # numerical dust of ~1e-26 m, far below its 1e-11 m accuracy)
+    assert abs(by_stamp[0.01]) < 1e-12
     assert by_stamp[0.02] > 0.0  # which the step from 0.01 s applied
 
 
