@@ -13,3 +13,10 @@ python3-foxglove-sdk:
   debian:
     pip:
       packages: [foxglove-sdk]
+python3-clarabel:
+  ubuntu:
+    pip:
+      packages: [clarabel]
+  debian:
+    pip:
+      packages: [clarabel]
