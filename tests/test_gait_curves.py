@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from snake_gait.curves import AnchorCurve, lay_modules, modules_per_rise, rise_length
 from snake_gait.errors import GeometryError
@@ -127,3 +127,31 @@ def test_bad_curves_are_refused():
         AnchorCurve("cycloid", D, P, ratio=3.0)
     with pytest.raises(GeometryError, match="no modules"):
         lay_modules(AnchorCurve("gaussian", D, P), [])
+
+
+@settings(deadline=None)  # the scipy import on the first example
+@given(ratio=st.floats(1.1, 1.5), width=st.floats(0.1, 0.9), lap=st.integers(0, 1))
+def test_a_joint_exactly_one_module_length_away_is_found(ratio, width, lap):
+    # An expanded cycloid (d > r) loops back, so the distance from its start has
+    # local maxima; a module exactly that long ends where the curve only touches
+    # the circle of its length (a tangency), and that point is the joint, not the
+    # next place the curve leaves the circle.
+    from scipy.optimize import minimize_scalar
+
+    curve = AnchorCurve("cycloid", width * L, rise_length(width * L, L, 1), ratio=ratio)
+    start = curve.points(0.0)[0]
+    u = np.linspace(0.0, 6 * math.pi, 20001)
+    dist = np.hypot(*(curve.points(u) - start).T)
+    # local maxima, each clear of its neighbourhood (not a flat inflection)
+    peaks = np.nonzero((dist[1:-1] > dist[:-2]) & (dist[1:-1] > dist[2:]))[0] + 1
+    peaks = [i for i in peaks if dist[i] - max(dist[i - 50], dist[i + 50]) > 1e-7]
+    i = peaks[lap]
+    best = minimize_scalar(
+        lambda x: -float(np.hypot(*(curve.points(x)[0] - start))),
+        bounds=(u[i - 1], u[i + 1]),
+        method="bounded",
+        options={"xatol": 1e-13},
+    )
+    length = -best.fun
+    fit = lay_modules(curve, [length])
+    assert fit.joints[1] == pytest.approx(curve.points(best.x)[0], abs=1e-6)

@@ -391,8 +391,10 @@ def test_the_anchor_curve_parameter_changes_the_anchoring_shape():
         values["robot.module_count"] = n_modules
         return build_plan(resolve_gait(values)).phases[2].shape_end
 
-    # f = 3: the cycloid's steep cusp ends the second module short of the wall
-    assert not np.allclose(anchored_shape("triangular", 3, 8), anchored_shape("cycloid", 3, 8))
+    # f = 3: two joints on the wall-to-wall rise of any curve scaled to one module
+    # chord are the same two points: its cusp made the cycloid differ only while
+    # lay_modules missed the tangent joint on the far wall
+    assert np.allclose(anchored_shape("triangular", 3, 8), anchored_shape("cycloid", 3, 8))
     # f = 4: after its single hump the Gaussian lays the third module flat on the wall,
     # where the periodic triangle rises again
     triangular, gaussian = anchored_shape("triangular", 4, 10), anchored_shape("gaussian", 4, 10)

@@ -122,24 +122,15 @@ def lay_modules(
     joints = [path[0]]
     start = 0
     for index, length in enumerate(lengths):
-        dist = np.hypot(*(path[start:] - joints[-1]).T) - length
-        crossing = np.nonzero((dist[:-1] < 0.0) & (dist[1:] >= 0.0))[0]
-        if crossing.size == 0:
+        found = _next_joint(curve, grid, path, start, joints[-1], float(length))
+        if found is None:
             raise GeometryError(
                 f"anchor curve {curve.kind!r} ends before module {index + 1} of "
                 f"{lengths.size} (length {length:.4g} m) can be laid onto it"
             )
-        lo, hi = grid[start + crossing[0]], grid[start + crossing[0] + 1]
-        anchor = joints[-1]
-        for _ in range(6):  # each round narrows the bracket 63-fold: to machine precision
-            probe = np.linspace(lo, hi, 64)
-            inside = np.hypot(*(curve.points(probe) - anchor).T) < length
-            last = int(np.nonzero(inside)[0][-1]) if inside.any() else 0
-            lo, hi = probe[last], probe[min(last + 1, 63)]
-        u_next = 0.5 * (lo + hi)
+        u_next, start = found
         params.append(u_next)
         joints.append(curve.points(u_next)[0])
-        start = start + crossing[0] + 1
     joints_arr = np.array(joints)
     steps = np.diff(joints_arr, axis=0)
     slopes = np.arctan2(steps[:, 1], steps[:, 0])
@@ -150,6 +141,68 @@ def lay_modules(
         error = max(error, float(np.max(_distance_to_segment(between, a, b))))
     wall_gap = curve.width / 2.0 - float(np.max(joints_arr[:, 1]))
     return CurveFit(joints_arr, np.array(params), slopes, error, max(wall_gap, 0.0))
+
+
+# A joint counts as exactly one module length away when the distance misses the
+# length by less than this (m): far below any machining tolerance.
+TANGENT_TOLERANCE = 1e-10
+
+
+def _next_joint(curve, grid, path, start, anchor, length):
+    """(parameter, grid index to search on from) of the first curve point `length` from
+    anchor beyond grid[start]; None when the curve ends first.
+
+    The first point is either where the distance crosses the length upwards or
+    where it only touches it (a tangency: the distance has a local maximum equal
+    to the length, e.g. a cycloid's loop). A sign-change search alone misses
+    the tangency, whose grid samples all lie short of the length, and takes the
+    next rise instead."""
+    dist = np.hypot(*(path[start:] - anchor).T) - length
+    crossing = np.nonzero((dist[:-1] < 0.0) & (dist[1:] >= 0.0))[0]
+    first_cross = int(crossing[0]) if crossing.size else None
+    # local maxima of the distance that may touch the length between grid samples,
+    # or reach it only by rounding (a bisection of such a bracket is meaningless)
+    step = float(np.max(np.hypot(*np.diff(path, axis=0).T)))
+    peaks = np.nonzero((dist[1:-1] >= dist[:-2]) & (dist[1:-1] >= dist[2:]))[0] + 1
+    for peak in peaks[np.abs(dist[peaks]) <= step]:
+        if first_cross is not None and peak > first_cross + 1:
+            break
+        u, gap = _touch(curve, anchor, length, grid[start + peak - 1], grid[start + peak + 1])
+        if abs(gap) <= TANGENT_TOLERANCE:
+            return u, start + peak + 1
+    if first_cross is None:
+        return None
+    lo, hi = grid[start + first_cross], grid[start + first_cross + 1]
+    for _ in range(6):  # each round narrows the bracket 63-fold: to machine precision
+        probe = np.linspace(lo, hi, 64)
+        inside = np.hypot(*(curve.points(probe) - anchor).T) < length
+        last = int(np.nonzero(inside)[0][-1]) if inside.any() else 0
+        lo, hi = probe[last], probe[min(last + 1, 63)]
+    return 0.5 * (lo + hi), start + first_cross + 1
+
+
+def _touch(curve, anchor, length, lo, hi) -> tuple[float, float]:
+    """(u, distance - length) at the largest distance from anchor for u in [lo, hi]
+    (golden section: the distance is unimodal between two grid samples)."""
+    ratio = (math.sqrt(5.0) - 1.0) / 2.0
+
+    def gap(u):
+        return float(np.hypot(*(curve.points(u)[0] - anchor))) - length
+
+    a, b = lo, hi
+    c, d = b - ratio * (b - a), a + ratio * (b - a)
+    gc, gd = gap(c), gap(d)
+    for _ in range(80):
+        if gc > gd:
+            b, d, gd = d, c, gc
+            c = b - ratio * (b - a)
+            gc = gap(c)
+        else:
+            a, c, gc = c, d, gd
+            d = a + ratio * (b - a)
+            gd = gap(d)
+    u = 0.5 * (a + b)
+    return u, gap(u)
 
 
 def _distance_to_segment(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
