@@ -58,7 +58,7 @@ def test_cycloid_is_eq11_scaled_to_the_pipe(ratio):
 
 
 def test_gaussian_is_eq12_with_a_equal_to_D_less_its_foot():
-    curve = AnchorCurve("gaussian", D, P, sharpness=0.4)
+    curve = AnchorCurve("gaussian", D, P, spread=0.4 * P)
     x = np.linspace(0, 3 * P, 80)
     a, b, c = D, P, 0.4 * P
     sigma = a * np.exp(-((x - b) ** 2) / (2 * c * c))  # eq. (12)

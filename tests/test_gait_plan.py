@@ -8,6 +8,7 @@ held fixed (ideal anchoring) and the rest of the chain follows the joints.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -20,6 +21,19 @@ from snake_gait.params import resolve_gait
 from snake_gait.plan import build_plan
 
 CURVES = ("triangular", "cycloid", "gaussian")
+# The plain cycloid (eq. 10, r = D/2) rises within one module in the default pipe:
+# only the first curve module reaches the far wall, which the concertina does not
+# turn to press (test_the_plain_cycloid_cannot_press_a_concertina_anchor); the
+# concertina tests take the shortened one, d/r = 0.5 (r = D, a rise of pi D).
+CURVE_VALUES = {
+    "triangular": {},
+    "cycloid": {"gait.curve.cycloid_ratio": 0.5},
+    "gaussian": {},
+}
+
+
+def curve_values(curve: str) -> dict:
+    return {"gait.anchor_curve": curve, **CURVE_VALUES[curve]}
 
 
 def chain(q: np.ndarray, L: float) -> tuple[np.ndarray, np.ndarray]:
@@ -148,7 +162,7 @@ def independent_gain(values):
 
 @pytest.mark.parametrize("curve", CURVES)
 def test_concertina_advances_eq1_per_cycle_for_the_papers_robot(curve):
-    values = resolve_gait({"gait.anchor_curve": curve})
+    values = resolve_gait(curve_values(curve))
     plan = build_plan(values)
     expected = independent_gain(values)
     shape_head, shape_tail = run_cycles(plan, cycles=3, shapes=True)
@@ -211,6 +225,7 @@ geometries = st.fixed_dictionaries(
         "robot.revolute_speed": st.floats(0.2, 5.0),
         "robot.linear_speed": st.floats(0.005, 0.1),
         "gait.anchor_curve": st.sampled_from(CURVES),
+        "gait.curve.cycloid_ratio": st.floats(0.3, 1.0),
         "gait.anchor_preload": st.floats(0.0, 0.15),
         "gait.release_clearance": st.floats(0.0, 0.1),
         "gait.speed_scale": st.floats(0.1, 1.0),
@@ -293,7 +308,7 @@ def test_phase_durations_follow_the_speed_limits():
     assert push.duration == pytest.approx(15 / 8 * stroke / 0.013, rel=1e-9)
     slower = build_plan(resolve_gait({"gait.speed_scale": 0.5}))
     floor = values["gait.min_phase_s"]
-    speeds = np.array([1.0472] * 7 + [0.013] * 7)
+    speeds = np.array([1.0472 * 8 / 6] * 7 + [0.013 * 6 / 6] * 7)  # at 8 V and 6 V
     for fast, slow in zip(plan.phases, slower.phases, strict=True):
         needed = float(np.max(15 / 8 * np.abs(fast.q_end - fast.q_start) / speeds))
         assert fast.duration == pytest.approx(max(needed, floor), rel=1e-9)
@@ -321,7 +336,7 @@ def mirrored(q):
 @pytest.mark.parametrize("curve", CURVES)
 @pytest.mark.parametrize("modules", [8, 10, 12])
 def test_phase_end_shapes_are_mirror_symmetric_about_the_middle_joint(curve, modules):
-    plan = build_plan(resolve_gait({"gait.anchor_curve": curve, "robot.module_count": modules}))
+    plan = build_plan(resolve_gait({**curve_values(curve), "robot.module_count": modules}))
     assert len(plan.phases) == 5
     for phase in plan.phases[2:]:
         # rev_i = rev_{N-i}, lin_i = lin_{N-i}
@@ -385,22 +400,80 @@ def test_a_released_anchor_lifts_its_outer_end_off_the_wall():
     assert wall - commanded[-1, 1] > 0.5 * L * math.sin(values["gait.anchor_preload"])
 
 
-def test_the_anchor_curve_parameter_changes_the_anchoring_shape():
-    def anchored_shape(curve, f, n_modules):
-        values = {"gait.anchor_curve": curve, "gait.anchor_modules": f}
-        values["robot.module_count"] = n_modules
-        return build_plan(resolve_gait(values)).phases[2].shape_end
+def wall_contacts(fit, width, tol=1e-6):
+    """Per joint of the fitted anchor: -1 on the foot's wall, +1 on the far one, 0 free."""
+    y = fit.joints[:, 1]
+    return tuple(
+        int(v) for v in np.where(y >= width / 2 - tol, 1, np.where(y <= -width / 2 + tol, -1, 0))
+    )
 
-    # f = 3: two joints on the wall-to-wall rise of any curve scaled to one module
-    # chord are the same two points: its cusp made the cycloid differ only while
-    # lay_modules missed the tangent joint on the far wall
-    assert np.allclose(anchored_shape("triangular", 3, 8), anchored_shape("cycloid", 3, 8))
-    # f = 4: after its single hump the Gaussian lays the third module flat on the wall,
-    # where the periodic triangle rises again
-    triangular, gaussian = anchored_shape("triangular", 4, 10), anchored_shape("gaussian", 4, 10)
-    assert not np.allclose(triangular, gaussian)
-    assert abs(gaussian[0]) == pytest.approx(math.asin(0.04 / 0.13), abs=1e-6)
-    assert abs(triangular[0]) == pytest.approx(2 * math.asin(0.04 / 0.13), abs=1e-6)
+
+def test_at_f_4_the_three_curves_give_different_anchors():
+    # the paper's stability set-up in the default pipe: D = 0.04 m, L = 0.13 m
+    D, L = 0.04, 0.13
+    plans = {
+        c: build_plan(resolve_gait({"gait.pattern": "anchor_test", "gait.anchor_modules": 4,
+                                    "gait.anchor_curve": c}))
+        for c in CURVES
+    }  # fmt: skip
+    joints = {c: p.phases[0].shape_end[3:7] for c, p in plans.items()}  # rev_4..rev_7
+    for a, b in itertools.combinations(CURVES, 2):
+        assert np.max(np.abs(joints[a] - joints[b])) > 0.1, (a, b)
+    contacts = {c: wall_contacts(p.anchor.fit, D) for c, p in plans.items()}
+    # hand geometry: the triangle's rise P = sqrt(L^2 - D^2) is one module, so every
+    # joint of its zigzag sits on a wall
+    assert contacts["triangular"] == (-1, 1, -1, 1)
+    # the Gaussian (b = 0.12 m, c = 0.035 m) has one hump: up, down, then flat on the wall
+    assert contacts["gaussian"] == (-1, 1, -1, -1)
+    # the plain cycloid's arch (r = D/2) is 4 r = 0.08 m long, shorter than a module:
+    # only the first module's end reaches the far wall, the others hang in the pipe
+    assert contacts["cycloid"] == (-1, 1, 0, 0)
+    assert len(set(contacts.values())) == 3
+    tilt = math.asin(D / L)
+    assert abs(joints["triangular"][1]) == pytest.approx(tilt, abs=2e-3)  # foot to rise
+    assert np.allclose(np.abs(joints["triangular"][2:]), 2 * tilt, atol=2e-3)
+    for plan in plans.values():
+        errors = plan.anchor.fit.module_errors
+        assert len(errors) == 3 and all(e >= 0 for e in errors)
+        assert plan.fit_error == pytest.approx(max(errors))
+
+
+def test_at_f_3_triangle_and_gaussian_coincide_as_geometry_forces():
+    # two curve modules, the first ending on the far wall and the second on the
+    # foot's wall, have slopes +-asin(D/L) whatever the curve (docs/gait.md)
+    def anchored(curve):
+        return build_plan(resolve_gait({"gait.anchor_curve": curve})).phases[2].shape_end
+
+    tri, gauss = anchored("triangular"), anchored("gaussian")
+    assert np.allclose(tri, gauss, atol=1e-4)
+    assert abs(tri[0]) == pytest.approx(2 * math.asin(0.04 / 0.13), abs=1e-4)
+
+
+def test_the_plain_cycloid_cannot_press_a_concertina_anchor():
+    with pytest.raises(GaitError, match=r"cycloid anchor of f = 3.*does not reach into a wall"):
+        build_plan(resolve_gait({"gait.anchor_curve": "cycloid"}))
+
+
+def test_phase_durations_follow_the_supplies():
+    # DC-motor no-load speed proportional to the supply, both rated at 6 V
+    def push(volts, linear_volts, protrusion=0.05):
+        values = {"supply_voltage": volts, "linear_supply_voltage": linear_volts,
+                  "gait.linear_protrusion": protrusion}  # fmt: skip
+        plan = build_plan(resolve_gait(values))
+        return {p.name: p.duration for p in plan.phases}
+
+    base = push(6.0, 6.0)
+    stroke = 2 * 0.05 / 3
+    assert base["push"] == pytest.approx(15 / 8 * stroke / 0.013, rel=1e-9)
+    assert push(6.0, 3.0)["push"] == pytest.approx(2 * base["push"], rel=1e-9)
+    # without protrusion, pull only turns the middle joints by 2 asin(D/L), at
+    # 1.0472 rad/s * V / 6 V
+    turn = 15 / 8 * 2 * math.asin(0.04 / 0.13)
+    for volts in (4.0, 8.0):
+        pull = push(volts, 6.0, protrusion=0.0)["pull"]
+        assert pull == pytest.approx(turn / (1.0472 * volts / 6), rel=1e-6)
+    with pytest.raises(GaitError, match="supply_voltage = 0 V"):
+        push(0.0, 6.0)
 
 
 def test_rectilinear_moves_one_module_at_a_time():

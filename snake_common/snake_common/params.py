@@ -163,7 +163,12 @@ FRICTION = (
     _p("friction.stribeck_exponent", PRESET, "k of eq. (8); NaN = preset", min=0.1, max=10.0),
 )
 GAIT = (
-    _p("gait.pattern", "concertina", "gait pattern", choices=("concertina", "rectilinear")),
+    _p(
+        "gait.pattern",
+        "concertina",
+        "gait pattern",
+        choices=("concertina", "rectilinear", "anchor_test"),
+    ),
     _p(
         "gait.anchor_curve",
         "triangular",

@@ -41,16 +41,16 @@ import numpy as np
 from snake_gait.curves import (
     AnchorCurve,
     CurveFit,
-    curve_for_modules,
-    lay_modules,
+    anchor_curve,
+    fit_modules,
     modules_per_rise,
+    reach_far_wall,
 )
 from snake_gait.errors import GeometryError
 from snake_gait.geometry import Geometry
 from snake_gait.params import GaitSettings
 
 PRESS, TOUCH, RELEASE = "press", "touch", "release"
-WALL_TOUCH = 0.02  # an anchor whose joints stay this fraction of D from the far wall fails
 
 
 @dataclass(frozen=True)
@@ -131,6 +131,9 @@ class AnchorShape:
     curve: AnchorCurve
     fit: CurveFit
     per_rise: int  # k, modules forming the amplitude
+    # the first curve module turns with the others when pressing or releasing (an
+    # anchor whose only far-wall contact is that module's end, anchor_test)
+    turn_first: bool = False
 
     def slopes(self, level: float) -> np.ndarray:
         """Curve-module slopes with their tilt changed by level (rad; + presses, - releases).
@@ -143,7 +146,7 @@ class AnchorShape:
         """
         base = self.fit.slopes
         tilt = np.maximum(np.abs(base) + level, 0.0)
-        if base.size > 1:
+        if base.size > 1 and not self.turn_first:
             tilt[0] = abs(base[0])
         return np.sign(base) * tilt
 
@@ -167,59 +170,7 @@ class ConcertinaShapes:
 
     # construction ---------------------------------------------------------------
     def _fit_anchor(self) -> AnchorShape:
-        g, s = self.geometry, self.settings
-        count = g.anchor_modules - 1
-        reasons = []
-        for per_rise in rise_preference(count, modules_per_rise(g.pipe_width, g.module_length)):
-            try:
-                curve = curve_for_modules(
-                    s.anchor_curve,
-                    self.width,
-                    g.module_length,
-                    per_rise,
-                    terms=s.triangle_terms,
-                    ratio=s.cycloid_ratio,
-                    sharpness=s.gaussian_sharpness,
-                )
-                fit = lay_modules(curve, [g.module_length] * count)
-            except GeometryError as exc:
-                reasons.append(f"k = {per_rise}: {exc}")
-                continue
-            shape = AnchorShape(curve, fit, per_rise)
-            if fit.wall_gap > WALL_TOUCH * self.width:
-                reasons.append(
-                    f"k = {per_rise}: the anchor's joints stay {fit.wall_gap:.4g} m short of "
-                    f"the far wall (D = {self.width:.4g} m)"
-                )
-                continue
-            if s.anchor_preload > 0.0 and (
-                shape.crossing(s.anchor_preload, g.module_length, self.width) <= 0.0
-            ):
-                reasons.append(
-                    f"k = {per_rise}: even pressed by {s.anchor_preload:.4g} rad the anchor "
-                    "does not reach into a wall"
-                )
-                continue
-            worst = self._worst_joint(shape)
-            if worst > g.revolute_limit:
-                reasons.append(
-                    f"k = {per_rise}: anchor joint angle {worst:.4g} rad > robot.revolute_limit "
-                    f"{g.revolute_limit:.4g} rad"
-                )
-                continue
-            return shape
-        raise GeometryError(
-            f"no {s.anchor_curve} anchor of f = {g.anchor_modules} modules (L = "
-            f"{g.module_length:.4g} m) fits D = {self.width:.4g} m with preload "
-            f"{s.anchor_preload:.4g} rad: " + "; ".join(reasons or ["f - 1 < modules per rise"])
-        )
-
-    def _worst_joint(self, shape: AnchorShape) -> float:
-        worst = 0.0
-        for level in (self.settings.anchor_preload, -self.settings.release_clearance, 0.0):
-            headings = np.concatenate([[0.0], shape.slopes(level)])
-            worst = max(worst, float(np.max(np.abs(np.diff(headings)))))
-        return worst
+        return fit_anchor(self.geometry, self.settings, self.width)
 
     # shapes ---------------------------------------------------------------------
     def level(self, state: str) -> float:
@@ -263,6 +214,57 @@ class ConcertinaShapes:
         return g.middle_modules * (
             g.module_length * (1.0 - math.cos(self.tilt)) + g.linear_protrusion
         )
+
+
+def fit_anchor(
+    geometry: Geometry, settings: GaitSettings, width: float, turn_first: bool = False
+) -> AnchorShape:
+    """The anchor's f - 1 curve modules fitted to gait.anchor_curve (least squares),
+    scaled to reach the far wall; GeometryError says why no fit can anchor."""
+    g, s = geometry, settings
+    count = g.anchor_modules - 1
+    lengths = [g.module_length] * count
+    reasons = []
+    choices = rise_preference(count, modules_per_rise(g.pipe_width, g.module_length))
+    if s.anchor_curve != "triangular":
+        choices = choices[:1]  # only the triangle's frequency follows the modules
+    for per_rise in choices:
+        try:
+            curve = anchor_curve(s.anchor_curve, width, g.module_length, per_rise, s.curve)
+            fit = reach_far_wall(fit_modules(curve, lengths), lengths, width)
+        except GeometryError as exc:
+            reasons.append(f"k = {per_rise}: {exc}")
+            continue
+        shape = AnchorShape(curve, fit, per_rise, turn_first)
+        if s.anchor_preload > 0.0 and (
+            shape.crossing(s.anchor_preload, g.module_length, width) <= 0.0
+        ):
+            reasons.append(
+                f"k = {per_rise}: even pressed by {s.anchor_preload:.4g} rad the anchor "
+                "does not reach into a wall"
+            )
+            continue
+        worst = _worst_joint(shape, settings)
+        if worst > g.revolute_limit:
+            reasons.append(
+                f"k = {per_rise}: anchor joint angle {worst:.4g} rad > robot.revolute_limit "
+                f"{g.revolute_limit:.4g} rad"
+            )
+            continue
+        return shape
+    raise GeometryError(
+        f"no {s.anchor_curve} anchor of f = {g.anchor_modules} modules (L = "
+        f"{g.module_length:.4g} m) fits D = {width:.4g} m with preload "
+        f"{s.anchor_preload:.4g} rad: " + "; ".join(reasons or ["f - 1 < modules per rise"])
+    )
+
+
+def _worst_joint(shape: AnchorShape, settings: GaitSettings) -> float:
+    worst = 0.0
+    for level in (settings.anchor_preload, -settings.release_clearance, 0.0):
+        headings = np.concatenate([[0.0], shape.slopes(level)])
+        worst = max(worst, float(np.max(np.abs(np.diff(headings)))))
+    return worst
 
 
 # (name, middle tilted at the end, front state, rear state, anchored front, anchored rear)

@@ -1,37 +1,41 @@
-"""Anchoring curves (eq. 9-12) scaled to the pipe, and laying modules onto them.
+"""Anchoring curves (eq. 9-12) at their own parameters, and modules fitted to them.
 
 Every curve is a continuous planar curve in "anchor coordinates": s runs along
 the pipe away from the middle of the robot, y across it (the module
 centrelines have y in [-D/2, D/2]). Each starts at s = 0 on the wall
-y = -D/2 (where the anchor's foot module ends), rises to the opposite wall
-y = +D/2 at s = P and (the periodic ones) comes back to -D/2 at 2P.
+y = -D/2 (where the anchor's foot module ends) and rises to the opposite wall
+y = +D/2 at s = P, its rise; the periodic ones come back to -D/2 at 2P. Each
+curve takes its scale along the pipe from its own equation and parameters
+(gait.curve.*, snake_gait/params.py; docs/gait.md):
 
 - triangular, eq. (9): sigma(t) = 8/pi^2 (sin wt - sin 3wt / 9 + sin 5wt / 25 - ...),
-  truncated after `terms` terms and divided by its peak so that it touches
-  both walls; w = pi / P is set by the module length (longer module, lower w).
-- cycloid, eq. (10)/(11): x = r t - d sin t, y = r - d cos t; ratio = d / r
-  (d < r shortens the cusps into a smooth curve, d > r expands them into
-  loops), y scaled to D and x so that the rise from wall to wall takes P.
-- gaussian, eq. (12): sigma(x) = a exp(-(x - b)^2 / (2 c^2)) with a = D,
-  b = P and c = sharpness * P, less its height at s = 0 and scaled back to D,
-  so that it starts on the wall -D/2 (and stays on it beyond 2P).
+  truncated after `terms` terms and divided by its peak (amplitude D/2 about the
+  pipe axis); w = pi / P from the module length: P = sqrt((k L)^2 - D^2), the
+  along-pipe length of k modules rising straight from wall to wall (longer
+  module, lower w; k from concertina.rise_preference).
+- cycloid, eq. (10)/(11): x = r t - d sin t, y = r - d cos t with the amplitude
+  d = D/2 (wall to wall) and r = d / ratio (ratio = d / r: 1 is the common
+  cycloid of eq. (10), r = D/2; d < r shortens the cusps into a smooth curve,
+  d > r expands them into loops); the rise is P = pi r, whatever the module.
+- gaussian, eq. (12): sigma(x) = a exp(-(x - b)^2 / (2 c^2)) with a = D, the
+  shift b (P = b) and the spread c in metres, less its height at s = 0 and
+  scaled back to D, so that it starts on the wall -D/2 (and stays on it beyond
+  2b); c sets the angle between the two modules meeting at the far wall.
 
-P = k L cos(asin(D / (k L))) is the along-pipe length of k modules of length
-L rising straight from wall to wall: the amplitude is formed by k modules
-(see concertina.rise_preference for the choice of k).
-
-lay_modules() puts the joints on the curve: the first joint at s = 0, each
-next one where the curve is one module length (L plus that module's linear
-extension) away from the previous one, and reports how far the straight
-modules depart from the curve (the fit error).
+fit_modules() fits straight modules to the curve by least squares (their
+headings, the chain starting at s = 0 on the wall), starting from
+lay_modules(), which puts every joint on the curve; both report how far the
+modules depart from the curve (the fit error), fit_modules() per module.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import least_squares
 
 from snake_gait.errors import GeometryError
 
@@ -47,7 +51,7 @@ class AnchorCurve:
     rise: float  # P, m
     terms: int = 4  # triangular: Fourier terms kept
     ratio: float = 1.0  # cycloid: d / r
-    sharpness: float = 0.35  # gaussian: c / P
+    spread: float = 0.035  # gaussian: c, m (its shift b is the rise)
 
     def __post_init__(self):
         if self.kind not in CURVES:
@@ -60,8 +64,11 @@ class AnchorCurve:
             raise GeometryError(f"triangular curve needs at least 1 term, got {self.terms}")
         if self.kind == "cycloid" and not 0.0 < self.ratio <= 1.5:
             raise GeometryError(f"cycloid ratio d/r = {self.ratio} must be in (0, 1.5]")
-        if self.kind == "gaussian" and not 0.05 <= self.sharpness <= 2.0:
-            raise GeometryError(f"gaussian sharpness c/P = {self.sharpness} must be in [0.05, 2]")
+        if self.kind == "gaussian" and not 0.05 <= self.spread / self.rise <= 2.0:
+            raise GeometryError(
+                f"gaussian spread c = {self.spread:.4g} m must lie between 0.05 and 2 times "
+                f"its shift b = {self.rise:.4g} m"
+            )
 
     def points(self, u) -> np.ndarray:
         """(s, y) points, shape (len(u), 2)."""
@@ -77,7 +84,7 @@ class AnchorCurve:
         if self.kind == "cycloid":
             s = self.rise * (u - self.ratio * np.sin(u)) / math.pi
             return np.column_stack([s, -half * np.cos(u)])
-        c = self.sharpness * self.rise
+        c = self.spread
         bell = np.exp(-((u - self.rise) ** 2) / (2.0 * c * c))
         floor = math.exp(-(self.rise**2) / (2.0 * c * c))  # the bell's height at s = 0
         y = -half + self.width * np.maximum(bell - floor, 0.0) / (1.0 - floor)
@@ -104,6 +111,11 @@ class CurveFit:
     slopes: np.ndarray  # per module: angle of the module against the +s direction, rad
     fit_error: float  # m, largest distance of the curve from the module it is replaced by
     wall_gap: float  # m, how far the joints stay from touching the far wall y = +D/2
+    # fit_modules only: per module, the largest distance between module and curve
+    # (either way: module points from the curve, its stretch of curve from it), m
+    module_errors: tuple[float, ...] = ()
+    module_rms: tuple[float, ...] = ()  # per module, RMS distance of its points, m
+    stretch: float = 1.0  # factor on the fitted slopes that makes the chain reach the far wall
 
 
 def lay_modules(
@@ -256,3 +268,157 @@ def curve_for_modules(
         else:
             hi = mid
     return AnchorCurve(kind, width, 0.5 * (lo + hi), **shape)
+
+
+@dataclass(frozen=True)
+class CurveShape:
+    """The curves' own parameters (gait.curve.*; defaults and sources in docs/gait.md)."""
+
+    triangular_terms: int = 4
+    cycloid_ratio: float = 1.0  # d / r
+    gaussian_shift: float = 0.12  # b, m
+    gaussian_spread: float = 0.035  # c, m
+
+
+def anchor_curve(
+    kind: str, width: float, module_length: float, per_rise: int, shape: CurveShape
+) -> AnchorCurve:
+    """The curve `kind` in a pipe of clearance D = width at its own parameters.
+
+    Only the triangular curve's frequency follows the module (w = pi / P, P from
+    per_rise modules of length L); the cycloid's rise is pi r with r = D / (2 d/r)
+    and the Gaussian's is its shift b, whatever the modules that are fitted to them."""
+    if kind == "triangular":
+        return curve_for_modules(kind, width, module_length, per_rise, terms=shape.triangular_terms)
+    if kind == "cycloid":
+        if not 0.0 < shape.cycloid_ratio <= 1.5:
+            raise GeometryError(f"cycloid ratio d/r = {shape.cycloid_ratio} must be in (0, 1.5]")
+        r = 0.5 * width / shape.cycloid_ratio
+        return AnchorCurve(kind, width, math.pi * r, ratio=shape.cycloid_ratio)
+    return AnchorCurve(kind, width, shape.gaussian_shift, spread=shape.gaussian_spread)
+
+
+# Weight of a joint's excursion beyond a wall against the curve distances (both m):
+# the fit keeps the joints in the pipe.
+WALL_WEIGHT = 1e4
+
+
+def fit_modules(curve: AnchorCurve, lengths, samples_per_module: int = 16) -> CurveFit:
+    """Least-squares fit of a chain of straight modules to the curve.
+
+    The chain starts at s = 0 on the wall y = -D/2; the unknowns are the module
+    headings. Residuals: the distance of points along every module from the
+    curve, the distance of the curve (over the chain's length along the pipe)
+    from the chain, equally weighted in total, and WALL_WEIGHT times a joint's
+    excursion beyond a wall. Starts from lay_modules (every joint on the curve),
+    so the fit is at least as close as that one in this measure."""
+    return _fit_modules(curve, tuple(float(x) for x in lengths), samples_per_module)
+
+
+@functools.lru_cache(maxsize=256)  # a plan is rebuilt often for the same anchor
+def _fit_modules(curve: AnchorCurve, lengths: tuple, samples_per_module: int) -> CurveFit:
+    lengths = np.asarray(lengths, float)
+    laid = lay_modules(curve, lengths, measure=False)
+    dense = curve.points(np.linspace(0.0, curve.parameter_span(float(lengths.sum()) * 1.2), 400))
+    origin = dense[0]
+    along = (np.arange(samples_per_module) + 0.5) / samples_per_module
+    half = curve.width / 2.0
+
+    def chain(slopes):
+        steps = lengths[:, None] * np.column_stack([np.cos(slopes), np.sin(slopes)])
+        return np.vstack([origin, origin + np.cumsum(steps, axis=0)])
+
+    def module_points(joints):
+        return joints[:-1, None, :] + along[None, :, None] * np.diff(joints, axis=0)[:, None, :]
+
+    def covered(joints):
+        return dense[(dense[:, 0] >= 0.0) & (dense[:, 0] <= joints[-1, 0])]
+
+    def residual(slopes):
+        joints = chain(slopes)
+        pts = module_points(joints).reshape(-1, 2)
+        from_curve = _distance_to_polyline(pts, dense)
+        inside = (dense[:, 0] >= 0.0) & (dense[:, 0] <= joints[-1, 0])
+        weight = math.sqrt(pts.shape[0] / max(int(inside.sum()), 1))
+        # every curve point keeps its residual (zero beyond the chain): a fixed length
+        to_chain = np.where(inside, _distance_to_polyline(dense, joints), 0.0) * weight
+        beyond = WALL_WEIGHT * np.maximum(np.abs(joints[1:, 1]) - half, 0.0)
+        return np.concatenate([from_curve, to_chain, beyond])
+
+    limit = math.pi / 2.0
+    start = np.clip(laid.slopes, -limit, limit)
+    best = least_squares(
+        residual, start, bounds=(-limit, limit), x_scale=0.1, xtol=1e-10, max_nfev=200
+    )
+    slopes = best.x
+    joints = chain(slopes)
+    pts = module_points(joints)
+    dist = _distance_to_polyline(pts.reshape(-1, 2), dense).reshape(pts.shape[:2])
+    part = covered(joints)
+    nearest = _nearest_segment(part, joints)
+    back = _distance_to_polyline(part, joints)
+    errors, rms = [], []
+    for k in range(lengths.size):
+        mine = back[nearest == k]
+        errors.append(float(max(dist[k].max(), mine.max() if mine.size else 0.0)))
+        rms.append(float(np.sqrt(np.mean(dist[k] ** 2))))
+    return CurveFit(
+        joints=joints,
+        parameters=np.full(lengths.size + 1, math.nan),
+        slopes=slopes,
+        fit_error=max(errors),
+        wall_gap=max(half - float(np.max(joints[:, 1])), 0.0),
+        module_errors=tuple(errors),
+        module_rms=tuple(rms),
+    )
+
+
+def reach_far_wall(fit: CurveFit, lengths, width: float) -> CurveFit:
+    """The fitted chain with its slopes scaled (one factor) until its highest joint
+    touches the far wall y = +D/2: a fit that falls short of it cannot press
+    the walls, one beyond it does not fit into the pipe. The factor is reported
+    as the fit's stretch."""
+    lengths = np.asarray(lengths, float)
+
+    def top(factor):
+        return -width / 2.0 + float(np.max(np.cumsum(lengths * np.sin(factor * fit.slopes))))
+
+    lo, hi = 0.0, 1.0
+    while top(hi) < width / 2.0:
+        hi *= 1.5
+        if hi > 8.0 or np.max(np.abs(hi * fit.slopes)) > math.pi / 2.0:
+            raise GeometryError(
+                f"the {lengths.size} modules fitted to the curve cannot reach the far wall "
+                f"(D = {width:.4g} m) by scaling their tilts"
+            )
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if top(mid) < width / 2.0 else (lo, mid)
+    factor = 0.5 * (lo + hi)
+    slopes = factor * fit.slopes
+    steps = lengths[:, None] * np.column_stack([np.cos(slopes), np.sin(slopes)])
+    joints = np.vstack([fit.joints[0], fit.joints[0] + np.cumsum(steps, axis=0)])
+    return CurveFit(
+        joints, fit.parameters, slopes, fit.fit_error, 0.0, fit.module_errors, fit.module_rms,
+        factor,
+    )  # fmt: skip
+
+
+def _segments(points: np.ndarray, chain: np.ndarray) -> np.ndarray:
+    """Distance of every point from every segment of a polyline, (points, segments)."""
+    a, ab = chain[:-1], np.diff(chain, axis=0)
+    rel = points[:, None, :] - a[None]
+    t = np.clip(np.einsum("psd,sd->ps", rel, ab) / np.sum(ab * ab, axis=1), 0.0, 1.0)
+    return np.hypot(*(rel - t[..., None] * ab[None]).transpose(2, 0, 1))
+
+
+def _distance_to_polyline(points: np.ndarray, chain: np.ndarray) -> np.ndarray:
+    if points.shape[0] == 0:
+        return np.zeros(0)
+    return np.min(_segments(points, chain), axis=1)
+
+
+def _nearest_segment(points: np.ndarray, chain: np.ndarray) -> np.ndarray:
+    if points.shape[0] == 0:
+        return np.zeros(0, int)
+    return np.argmin(_segments(points, chain), axis=1)

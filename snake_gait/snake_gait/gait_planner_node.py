@@ -32,7 +32,7 @@ from snake_common import params as shared
 from snake_gait import conversions
 from snake_gait.errors import GaitError
 from snake_gait.params import ALL_SPECS, NODE_SPECS
-from snake_gait.plan import GaitPlan, build_plan
+from snake_gait.plan import PATTERNS, GaitPlan, build_plan
 from snake_gait.sequencer import ABORTED, CANCELED, RUNNING, SUCCEEDED, Sequencer, Sequencing
 from snake_msgs.action import Locomote
 from snake_msgs.msg import GaitState
@@ -278,8 +278,8 @@ class GaitPlannerNode(Node):
         pattern = goal.pattern or self._values["gait.pattern"]
         with self._lock:
             try:
-                if pattern not in ("concertina", "rectilinear"):
-                    raise GaitError(f"pattern {goal.pattern!r} is not concertina or rectilinear")
+                if pattern not in PATTERNS:
+                    raise GaitError(f"pattern {goal.pattern!r} is not one of {', '.join(PATTERNS)}")
                 if goal.cycles < 1:
                     raise GaitError("cycles must be at least 1")
                 plan = self._build(self._values, pattern, self._durations)

@@ -25,6 +25,9 @@ from snake_common.pipe_geometry import lateral_clearance
 
 from snake_gait.errors import GeometryError
 
+# V: robot.revolute_speed (HS-645MG) and robot.linear_speed (L12) are rated at 6 V
+RATED_VOLTAGE = 6.0
+
 
 def effective_width(pipe_width: float, module_width: float) -> float:
     """D = d - w (eq. 3): the lateral room for the module centrelines."""
@@ -115,6 +118,8 @@ class Geometry:
     linear_protrusion: float  # l, m
     pipe_shape: str = "rectangular"
     module_height: float = 0.047  # h, m (the circular tube's side contact)
+    supply_voltage: float = RATED_VOLTAGE  # V, the servos' supply
+    linear_supply_voltage: float = RATED_VOLTAGE  # V, the linear actuators' supply
 
     @classmethod
     def from_params(cls, values: Mapping[str, Any]) -> Geometry:
@@ -140,6 +145,24 @@ class Geometry:
             linear_protrusion=float(values["gait.linear_protrusion"]),
             pipe_shape=str(values.get("pipe.shape", "rectangular")),
             module_height=float(values.get("robot.module_height", 0.047)),
+            supply_voltage=float(values.get("supply_voltage", RATED_VOLTAGE)),
+            linear_supply_voltage=float(values.get("linear_supply_voltage", RATED_VOLTAGE)),
+        )
+
+    def joint_speeds(self) -> tuple[float, float]:
+        """(revolute rad/s, linear m/s) no-load speeds at the supplies: a DC motor's
+        no-load speed is proportional to its voltage, omega_max(V) = revolute_speed
+        V / 6 V and v_max(V) = linear_speed V_lin / 6 V (both rated at 6 V; the
+        simulator's actuators use the same model, docs/gait.md)."""
+        for name, volts in (
+            ("supply_voltage", self.supply_voltage),
+            ("linear_supply_voltage", self.linear_supply_voltage),
+        ):
+            if not volts > 0.0:
+                raise GeometryError(f"{name} = {volts:g} V: the actuators cannot move")
+        return (
+            self.revolute_speed * self.supply_voltage / RATED_VOLTAGE,
+            self.linear_speed * self.linear_supply_voltage / RATED_VOLTAGE,
         )
 
     @property

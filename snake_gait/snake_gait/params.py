@@ -7,10 +7,12 @@ gait_planner node (declared with descriptors through snake_common.ros_params).
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from snake_common.params import SHARED, ParamSpec, resolve
+
+from snake_gait.curves import CurveShape
 
 PLAN_SPECS = (
     ParamSpec(
@@ -45,27 +47,38 @@ PLAN_SPECS = (
         max=1.0,
     ),
     ParamSpec("gait.min_phase_s", 0.2, "shortest phase duration", "s", min=0.01, max=600.0),
+    # The anchoring curves' own parameters (eq. 9-12; sources and defaults in docs/gait.md)
     ParamSpec(
-        "gait.triangle_terms",
+        "gait.curve.triangular_terms",
         4,
-        "Fourier terms kept of the triangular curve, eq. (9)",
+        "Fourier terms kept of the triangular curve, eq. (9); w = pi/P from the module length",
         min=1,
         max=50,
         integer=True,
     ),
     ParamSpec(
-        "gait.cycloid_ratio",
+        "gait.curve.cycloid_ratio",
         1.0,
-        "d / r of the cycloid, eq. (11): < 1 shortens, > 1 expands",
+        "d / r of the cycloid, eq. (11), amplitude d = D/2: 1 is eq. (10) (r = D/2), "
+        "< 1 shortens, > 1 expands",
         min=0.05,
         max=1.5,
     ),
     ParamSpec(
-        "gait.gaussian_sharpness",
-        0.35,
-        "c of the Gaussian, eq. (12), as a fraction of the wall-to-wall rise",
-        min=0.05,
-        max=2.0,
+        "gait.curve.gaussian_shift",
+        0.12,
+        "b of the Gaussian, eq. (12): where along the anchor it reaches the far wall",
+        "m",
+        min=0.01,
+        max=1.0,
+    ),
+    ParamSpec(
+        "gait.curve.gaussian_spread",
+        0.035,
+        "c of the Gaussian, eq. (12): its width, which sets the angle at the far wall",
+        "m",
+        min=0.002,
+        max=1.0,
     ),
 )
 
@@ -114,9 +127,7 @@ class GaitSettings:
     release_clearance: float = 0.03
     speed_scale: float = 1.0
     min_phase_s: float = 0.2
-    triangle_terms: int = 4
-    cycloid_ratio: float = 1.0
-    gaussian_sharpness: float = 0.35
+    curve: CurveShape = field(default_factory=CurveShape)
 
     @classmethod
     def from_params(cls, values: Mapping[str, Any]) -> GaitSettings:
@@ -129,9 +140,12 @@ class GaitSettings:
             release_clearance=float(get["gait.release_clearance"]),
             speed_scale=float(get["gait.speed_scale"]),
             min_phase_s=float(get["gait.min_phase_s"]),
-            triangle_terms=int(get["gait.triangle_terms"]),
-            cycloid_ratio=float(get["gait.cycloid_ratio"]),
-            gaussian_sharpness=float(get["gait.gaussian_sharpness"]),
+            curve=CurveShape(
+                triangular_terms=int(get["gait.curve.triangular_terms"]),
+                cycloid_ratio=float(get["gait.curve.cycloid_ratio"]),
+                gaussian_shift=float(get["gait.curve.gaussian_shift"]),
+                gaussian_spread=float(get["gait.curve.gaussian_spread"]),
+            ),
         )
 
 

@@ -27,13 +27,14 @@ from typing import Any
 import numpy as np
 from snake_common.params import joint_names
 
-from snake_gait import concertina, rectilinear
+from snake_gait import anchor_test, concertina, rectilinear
 from snake_gait.errors import GeometryError, LimitError
 from snake_gait.geometry import Geometry
 from snake_gait.params import GaitSettings
 from snake_gait.trajectory import evaluate, quintic_coefficients, rest_to_rest_duration
 
 LIMIT_SLACK = 1e-9
+PATTERNS = ("concertina", "rectilinear", "anchor_test")
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,8 +89,10 @@ class GaitPlan:
     lower: np.ndarray
     upper: np.ndarray
     speed_limits: np.ndarray
-    fit_error: float = 0.0  # m, anchor curve fit (concertina)
-    modules_per_rise: int = 0  # k (concertina)
+    fit_error: float = 0.0  # m, anchor curve fit (concertina, anchor_test)
+    modules_per_rise: int = 0  # k (concertina, anchor_test)
+    # the fitted anchor (concertina, anchor_test): curve, fit with per-module errors
+    anchor: concertina.AnchorShape | None = None
 
     @property
     def cycle_duration(self) -> float:
@@ -158,24 +161,33 @@ def build_plan(
     upper = np.concatenate(
         [np.full(n_joints, geometry.revolute_limit), np.full(n_joints, geometry.linear_stroke)]
     )
+    revolute_speed, linear_speed = geometry.joint_speeds()
     speeds = settings.speed_scale * np.concatenate(
-        [np.full(n_joints, geometry.revolute_speed), np.full(n_joints, geometry.linear_speed)]
+        [np.full(n_joints, revolute_speed), np.full(n_joints, linear_speed)]
     )
     extra: dict[str, Any] = {}
-    if settings.pattern == "concertina":
-        shapes = concertina.ConcertinaShapes(geometry, settings)
-        keyframes, names, masks, plain, reach = _concertina_keyframes(shapes)
-        distance = shapes.cycle_gain()
+    if settings.pattern in ("concertina", "anchor_test"):
+        if settings.pattern == "concertina":
+            shapes = concertina.ConcertinaShapes(geometry, settings)
+            keyframes, names, masks, plain, reach = _concertina_keyframes(shapes)
+            distance = shapes.cycle_gain()
+        else:
+            shapes = anchor_test.AnchorTestShapes(geometry, settings)
+            keyframes, names, masks, plain, reach = anchor_test.keyframes(shapes)
+            distance = 0.0  # the head returns at the end of every push
         extra = {
             "fit_error": shapes.anchor.fit.fit_error,
             "modules_per_rise": shapes.anchor.per_rise,
+            "anchor": shapes.anchor,
         }
     elif settings.pattern == "rectilinear":
         keyframes, names, masks = rectilinear.keyframes(geometry)
         plain = reach = keyframes
         distance = geometry.linear_protrusion
     else:
-        raise GeometryError(f"gait.pattern {settings.pattern!r} is not concertina or rectilinear")
+        raise GeometryError(
+            f"gait.pattern {settings.pattern!r} is not one of {', '.join(PATTERNS)}"
+        )
     _check_limits(keyframes, lower, upper, names)
     durations = _durations(keyframes, speeds, settings.min_phase_s, names, phase_durations)
     phases = tuple(
