@@ -90,19 +90,40 @@ def test_threshold_must_be_positive():
         stability.analyse(run(0.0), threshold_m=0.0)
 
 
-def test_only_phases_with_the_rear_anchored_alone_count():
-    # Handover before the push: front and rear anchored while the rear module 8 is
-    # turned into the wall (its centre moves 3 mm by the rotation). Not a slip.
-    rec = run(0.0)
+def two_phase_run(slide_push, slide_return):
+    """anchor_test: rear 5-8 anchored through push (2-4 s) and return (4-6 s); module 6
+    slides by slide_push during the push and slide_return during the return."""
+    rec = run(0.0, anchored_modules=(5, 6, 7, 8))
     t = rec.gait.t
-    handover = (t >= 1.0) & (t < 2.0)
-    rec.gait.anchored[handover, 0:3] = True
-    rec.gait.anchored[handover, 5:8] = True
-    rec.body.positions[:, 7, 0] += -0.003 * np.clip(t - 1.0, 0.0, 1.0)
-    rear = stability.rear_modules(rec)
-    assert rear == {5, 6, 7, 8}
-    res = stability.analyse(rec, threshold_m=0.0025, modules=rear)
-    assert res.stable is True
-    assert res.max_anchor_displacement_m == pytest.approx(0.0, abs=1e-12)
-    # Counted without the restriction, the pressing would look like a failure.
-    assert stability.analyse(rec, threshold_m=0.0025).stable is False
+    rec.gait.phase[:] = np.where(t < 4.0, 1, 2)
+    rec.gait.phase_count[:] = 2
+    rec.gait.pattern = ["anchor_test"] * t.size
+    push = np.clip((t - 2.0) / 2.0, 0, 1)
+    back = np.clip((t - 4.0) / 2.0, 0, 1)
+    rec.body.positions[:, 5, 0] += -slide_push * push - slide_return * back
+    return rec
+
+
+def test_a_slip_in_any_phase_counts_over_the_whole_run():
+    res = stability.analyse(two_phase_run(0.0, 0.003), threshold_m=0.0025)
+    assert res.stable is False
+    assert res.tracked.module == 6
+    assert res.max_anchor_displacement_m == pytest.approx(0.003, abs=1e-9)
+    d = res.to_dict()
+    assert d["slip_count"] == 1 and d["slips_by_phase"] == {"return": 1}
+    assert d["max_anchor_displacement_mm"] == pytest.approx(3.0, abs=1e-6)
+    # two slips of 1.5 mm, one per phase, add up over the run: 3 mm, not 1.5
+    res = stability.analyse(two_phase_run(0.0015, 0.0015), threshold_m=0.0025)
+    assert res.max_anchor_displacement_m == pytest.approx(0.003, abs=1e-9)
+    assert res.to_dict()["slips_by_phase"] == {"push": 1, "return": 1}
+
+
+def test_motion_below_the_dic_resolution_is_no_slip():
+    # 0.1 mm is below one pixel at 6 px/mm (1/6 mm)
+    res = stability.analyse(two_phase_run(0.0001, 0.0), threshold_m=0.0025)
+    d = res.to_dict()
+    assert res.stable is True and d["slip_count"] == 0
+    assert d["displacement_resolved"] is False
+    assert d["noise_floor_mm"] == pytest.approx(1 / 6)
+    with pytest.raises(ValueError, match="below the measurement's resolution"):
+        stability.analyse(two_phase_run(0.0, 0.0), threshold_m=0.0001)

@@ -265,9 +265,11 @@ def analyse_stability(
             traces.setdefault(key, {})[label] = (res.tracked.t, res.tracked.displacement)
     summary["conditions"] = conditions
     summary["threshold_rule"] = (
-        f"stable when every anchored module moves less than {stability.THRESHOLD_FRACTION:.0%}"
-        " of gait.linear_protrusion along the pipe axis while anchored"
+        "stable when no anchored module moves more than the threshold (default "
+        f"{stability.THRESHOLD_FRACTION:.0%} of gait.linear_protrusion) along the pipe axis "
+        "over its whole anchored run, every phase of every push"
     )
+    summary["noise_floor_mm"] = 1e3 * stability.DIC_RESOLUTION_M
     if all(c["stable"] is None for c in conditions):
         raise RecordingError("no condition could be analysed: " + conditions[0]["error"])
     figures = [plots.stability_matrix(conditions, out / "stability_matrix.png")]

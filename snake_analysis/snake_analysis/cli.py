@@ -69,6 +69,8 @@ def experiment_parser() -> argparse.ArgumentParser:
     g.add_argument("--slopes", type=_floats, default=list(experiments.STABILITY_SLOPES))
     g.add_argument("--pipes", type=_words, default=list(experiments.STABILITY_PIPES))
     g.add_argument("--voltages", type=_floats, default=list(experiments.STABILITY_VOLTAGES))
+    g.add_argument("--pushes", type=int, default=experiments.STABILITY_PUSHES,
+                   help="anchor_test pushes per condition (default %(default)s)")  # fmt: skip
     g.add_argument("--threshold", type=float, default=None,
                    help="stability threshold, m (default 5 %% of gait.linear_protrusion)")  # fmt: skip
     f = p.add_argument_group("friction")
@@ -112,30 +114,18 @@ def _locomote_drive(pattern: str, cycles: int, label: str, progress: Progress, t
     return drive
 
 
-def _stability_drive(label: str, progress: Progress, timeout: float):
-    """One concertina cycle, cancelled once the rear's holding interval is over."""
+def _stability_drive(label: str, progress: Progress, timeout: float, pushes: int):
+    """The anchor_test pattern: the rear anchors, the front pushes `pushes` times."""
 
     def drive(client, abort, check):
-        seen = {"holding": False}
-
-        def holding_over() -> bool:
-            g = client.latest_gait()
-            if g is None or not g.anchored:
-                return False
-            n = len(g.anchored)
-            anchored = [i for i, a in enumerate(g.anchored) if a]
-            rear_alone = bool(anchored) and min(anchored) >= n // 2
-            if rear_alone:
-                seen["holding"] = True
-                progress.status(label, f"rear anchored, front pushing (phase {g.phase})")
-                return False
-            return seen["holding"]
-
         from snake_analysis.experiment_node import GoalFailed
 
+        def feedback(fb):
+            progress.status(label, f"push {fb.cycle}/{pushes} phase {fb.phase}")
+
         try:
-            client.locomote("concertina", 1, timeout, abort, None, check, holding_over)
-            progress.status(label, "push done")
+            client.locomote("anchor_test", pushes, timeout, abort, feedback, check)
+            progress.status(label, f"{pushes} push(es) done")
         except GoalFailed as exc:
             # An anchor that gives way can stall the gait (a phase never reaches its
             # end): that is a result of the condition, analysed from the bag as it is.
@@ -212,7 +202,7 @@ def build_runs(args, params: dict, progress: Progress) -> list[RunSpec]:
         runs = []
         for c in conds:
             p = experiment_params(params, c.params())
-            drive = _stability_drive(c.name, progress, timeout)
+            drive = _stability_drive(c.name, progress, timeout, args.pushes)
             runs.append(RunSpec(c.name, p, drive, condition=c.to_dict()))
         return runs
     raise UsageError(f"unknown experiment {kind}")
@@ -335,6 +325,8 @@ def experiment_main(argv: Sequence[str] | None = None) -> int:
             raise UsageError("--jobs must be at least 1")
         if args.threshold is not None and not args.threshold > 0:
             raise UsageError("--threshold must be positive")
+        if args.pushes < 1:
+            raise UsageError("--pushes must be at least 1")
         progress = Progress()
         runs = build_runs(args, params, progress)
     except (ParameterError, UsageError, ValueError) as exc:

@@ -18,6 +18,11 @@ STABILITY_CURVES = ("triangular", "cycloid", "gaussian")
 STABILITY_SLOPES = (0.0, 10.0, 20.0, 30.0, 40.0)
 STABILITY_PIPES = ("rectangular", "circular")
 STABILITY_VOLTAGES = (4.0, 8.0)
+# The paper's stability set-up: eight modules, the rear four anchoring
+# (snake_gait anchor_test pattern, docs/gait.md); one push by default.
+STABILITY_MODULES = 8
+STABILITY_ANCHOR_MODULES = 4
+STABILITY_PUSHES = 1
 FRICTION_SPEEDS_MM_S = (0.5, 1.0, 2.0, 3.0, 4.5, 6.0, 8.0, 10.0, 12.0)
 FRICTION_MODULES = 4
 RECTILINEAR_PROTRUSION = 0.04  # m, the paper's 40 mm
@@ -108,6 +113,9 @@ class Condition:
             "pipe.slope_deg": float(self.slope_deg),
             "supply_voltage": float(self.voltage),
             "gait.anchor_curve": self.curve,
+            "gait.pattern": "anchor_test",
+            "robot.module_count": STABILITY_MODULES,
+            "gait.anchor_modules": STABILITY_ANCHOR_MODULES,
         }
 
     def to_dict(self) -> dict:

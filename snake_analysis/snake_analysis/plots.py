@@ -295,20 +295,28 @@ def stability_matrix(conditions: Sequence[dict], path: Path) -> Path:
         k = cols.index((c["curve"], c["voltage"]))
         grid[r, k] = np.nan if c["stable"] is None else float(c["stable"])
         d = c.get("max_anchor_displacement_m")
-        text[(r, k)] = "err" if d is None else f"{1e3 * d:.1f}"
+        floor_mm = c.get("noise_floor_mm", 1.0 / 6.0)
+        if d is None:
+            text[(r, k)] = "err"
+        elif 1e3 * d <= floor_mm:
+            text[(r, k)] = f"<{floor_mm:.2f}"  # below the DIC resolution
+        else:
+            slips = c.get("slip_count")
+            text[(r, k)] = f"{1e3 * d:.1f}" + (f"\n{slips} slip" if slips else "")
     fig, axes = _figure(max(4.5, 1.6 + 0.75 * len(cols)), 1.3 + 0.32 * len(rows))
     ax = axes[0, 0]
     from matplotlib.colors import ListedColormap
 
     ax.imshow(grid, cmap=ListedColormap(["#e8a0a0", "#9fd49f"]), vmin=0, vmax=1, aspect="auto")
     for (r, k), s in text.items():
-        ax.text(k, r, s, ha="center", va="center", fontsize=7)
+        ax.text(k, r, s, ha="center", va="center", fontsize=6)
     ax.set_xticks(range(len(cols)), [f"{c}\n{v:g} V" for c, v in cols], fontsize=7)
     ax.set_yticks(range(len(rows)), [f"{p} {s:g}°" for p, s in rows], fontsize=7)
     ax.grid(False)
     ax.set_title("Anchor stability")
     ax.set_xlabel(
-        "green: stable, red: failed, white: not analysed; numbers: max anchor displacement [mm]",
+        "green: stable, red: failed, white: not analysed; numbers: max anchor displacement "
+        "[mm] over the run (< floor: below the 1/6 mm resolution), phases with a slip",
         fontsize=7,
     )
     return _save(fig, path)
