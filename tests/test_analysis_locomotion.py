@@ -164,3 +164,23 @@ def test_a_new_goal_after_a_pause_starts_its_own_cycles():
     gait.cycle[idle] = 0
     results = locomotion.analyse(Recording(gait=gait, body=body))
     assert [r.cycle for r in results] == [1, 1]
+
+
+def test_every_cycle_reports_its_loss_against_eq1_and_its_backward_motion():
+    gait, body, _ = run([0.10, 0.09], backslide=0.002)
+    rec = Recording(gait=gait, body=body)
+    rec.parameters = {"pipe.shape": "rectangular", "pipe.diameter": 0.12,
+                      "robot.module_width": 0.08, "robot.module_length": L,
+                      "gait.linear_protrusion": LP, "gait.pattern": "concertina"}  # fmt: skip
+    s = locomotion.summarise(locomotion.analyse(rec))
+    for c, adv in zip(s["cycles"], (0.10, 0.09), strict=True):
+        assert c["eq1_m"] == pytest.approx(DELTA, rel=1e-12)
+        assert c["loss_eq1_m"] == pytest.approx(DELTA - adv, abs=1e-9)
+        assert c["loss_m"] == pytest.approx(c["predicted_m"] - adv, abs=1e-9)
+        # the head went back 2 mm and returned: 2 mm of backward travel per cycle
+        assert c["backward_m"] == pytest.approx(0.002, rel=0.02)
+        assert c["backslide_m"] == pytest.approx(0.002, rel=0.02)
+    assert s["total_backward_m"] == pytest.approx(0.004, rel=0.02)
+    # rectilinear has no eq. (1): its loss is against its own l per cycle
+    rec.parameters["gait.pattern"] = "rectilinear"
+    assert locomotion.analyse(rec)[0].eq1_m is None

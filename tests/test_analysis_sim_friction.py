@@ -52,14 +52,14 @@ def test_the_analysis_recovers_the_sims_surface_law(surface, tmp_path):
     for name, value in best["params"].items():
         assert value == pytest.approx(getattr(law, name), rel=2e-3, abs=1e-6), name
     assert s["normal_force_N"] == pytest.approx(cfg.module_mass * GRAVITY, rel=1e-2)
-    assert s["asymmetry"]["symmetric_within_2_sigma"] is True
+    assert s["asymmetry"]["symmetric"] is True
 
 
 def test_an_asymmetric_surface_is_seen_as_asymmetric(tmp_path):
     rec, _ = simulate(**{"pipe.surface": "dry", "sim.friction_backward_scale": 1.25})
     s = analyses.analyse("friction", [rec], tmp_path)
     asym = s["asymmetry"]
-    assert asym["symmetric_within_2_sigma"] is False
+    assert asym["symmetric"] is False
     # (mu+ - mu-) / mean with mu- = 1.25 mu+
     assert asym["relative_difference"]["mu_coulomb"] == pytest.approx(-0.25 / 1.125, rel=1e-3)
 

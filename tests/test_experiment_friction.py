@@ -34,7 +34,7 @@ def test_friction_experiment_recovers_the_sims_law(tmp_path, model, params):
         se = best["stderr"][name]
         # the quasi-static sim is exact up to float rounding: allow 1 % or 4 sigma
         assert abs(best["params"][name] - true) <= max(4 * (se or 0.0), 0.01 * true), name
-    assert s["asymmetry"]["symmetric_within_2_sigma"] is True
+    assert s["asymmetry"]["symmetric"] is True
     assert "friction_fits.png" in s["figures"]
     # The runner was the only commander and gives the sim up when its profile ends:
     # the sim never waited out sim.lock_timeout for commands that had stopped.

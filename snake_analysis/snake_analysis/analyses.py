@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from snake_analysis import friction as fr
-from snake_analysis import locomotion, plots, stability
+from snake_analysis import locomotion, measurement, plots, stability
 from snake_analysis.recording import Recording, RecordingError
 from snake_analysis.results import SCHEMA_VERSION
 
@@ -22,7 +22,7 @@ KINDS = ("locomotion", "friction", "rectilinear", "stability")
 # The topics (short names) each analysis reads.
 NEEDS = {
     "locomotion": ("gait_state", "body_state", "head_range", "joint_states", "joint_commands"),
-    "friction": ("body_state", "module_states"),
+    "friction": ("body_state", "module_states", "joint_states", "joint_commands"),
     "rectilinear": ("gait_state", "body_state", "head_range"),
     "stability": ("gait_state", "body_state", "module_states"),
 }
@@ -151,7 +151,55 @@ def friction_samples(
     return v, force, np.full_like(v, weight), "module_states current"
 
 
+def is_calibration(rec: Recording) -> bool:
+    """A no-load calibration run of the friction profile (snake-experiment friction)."""
+    return rec.condition.get("role") == "calibration"
+
+
 def analyse_friction(recordings: Sequence[Recording], out: Path, criterion: str = "bic") -> dict:
+    """Through the measurement chain (measurement.py) when the bags hold it, the
+    calibration run's no-load current subtracted; else body_state samples."""
+    runs = [r for r in recordings if not is_calibration(r)]
+    cals = [r for r in recordings if is_calibration(r)]
+    if not runs:
+        raise RecordingError("only calibration runs: no friction data")
+    if all(r.modules is not None and r.joint_states is not None and r.joint_commands is not None
+           for r in runs):  # fmt: skip
+        return _friction_chain(recordings, runs, cals[0] if cals else None, out, criterion)
+    return _friction_samples(runs, out, criterion)
+
+
+def _friction_chain(recordings, runs, calibration, out: Path, criterion: str) -> dict:
+    if len(runs) != 1:
+        raise RecordingError(f"{len(runs)} friction runs: analyse one run (and its calibration)")
+    rec = runs[0]
+    chain = measurement.analyse(
+        rec,
+        calibration,
+        mass=float(_param(rec, "robot.module_mass")),
+        slope_deg=float(_param(rec, "pipe.slope_deg")),
+        linear_force=float(_param(rec, "robot.linear_force")),
+        criterion=criterion,
+    )
+    summary = _base("friction", recordings)
+    summary.update(chain.result.to_dict())
+    summary["measurement"] = chain.summary
+    summary["force_source"] = [chain.summary["force_source"]]
+    summary["normal_force_N"] = chain.summary["normal_force_N"]
+    summary["samples"] = int(sum(x.samples for x in chain.levels))
+    summary["levels"] = len(chain.levels)
+    v = np.array([x.velocity for x in chain.levels])
+    f = np.array([x.force for x in chain.levels])
+    fig = plots.friction_fits(
+        v, f, chain.summary["normal_force_N"], chain.result.fits, chain.result.best.model,
+        out / "friction_fits.png",
+        title=f"Friction force against velocity ({_param(rec, 'pipe.surface', 'dry')})",
+    )  # fmt: skip
+    summary["figures"] = [fig.name]
+    return summary
+
+
+def _friction_samples(recordings: Sequence[Recording], out: Path, criterion: str) -> dict:
     vs, fs, ns, sources = [], [], [], set()
     for rec in recordings:
         v, f, n, source = friction_samples(rec)
@@ -196,6 +244,8 @@ def analyse_rectilinear(recordings: Sequence[Recording], out: Path) -> dict:
                 "distance_m": s["total_advance_m"],
                 "ideal_m": s["total_predicted_m"],
                 "ratio": s["ratio"],
+                "loss_m": s["total_loss_m"],
+                "backward_m": s["total_backward_m"],
             }
         )
         t, travel, _ = locomotion.head_travel(rec)

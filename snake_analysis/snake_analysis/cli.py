@@ -173,6 +173,7 @@ def build_runs(args, params: dict, progress: Progress) -> list[RunSpec]:
         runs = []
         for surface in args.surfaces:
             p = experiment_params(params, {"gait.pattern": "rectilinear", "pipe.surface": surface,
+                                           "pipe.slope_deg": 0.0,  # the paper's level pipe
                                            "gait.linear_protrusion":
                                            experiments.RECTILINEAR_PROTRUSION})  # fmt: skip
             label = f"bag_{surface}"
@@ -193,7 +194,15 @@ def build_runs(args, params: dict, progress: Progress) -> list[RunSpec]:
         # recorded) but its command stream goes to a topic nobody follows.
         drive = _friction_drive(profile, names, "friction", progress, timeout)
         remap = ("joint_commands:=gait_joint_commands",)
-        return [RunSpec("bag", p, drive, gait_remaps=remap, label="friction")]
+        # The same profile without contact load first: its current is the actuator's
+        # no-load current per segment (docs/experiments.md, "friction").
+        cal = {**p, **experiments.NO_LOAD}
+        cal_drive = _friction_drive(profile, names, "calibration", progress, timeout)
+        return [
+            RunSpec("calibration", cal, cal_drive, condition={"role": "calibration"},
+                    gait_remaps=remap, label="calibration"),
+            RunSpec("bag", p, drive, gait_remaps=remap, label="friction"),
+        ]  # fmt: skip
     if kind == "stability":
         conds = experiments.stability_conditions(args.curves, args.slopes, args.pipes,
                                                  args.voltages)  # fmt: skip
@@ -335,7 +344,9 @@ def experiment_main(argv: Sequence[str] | None = None) -> int:
     try:
         out.mkdir(parents=True, exist_ok=True)
         failures: dict[int, str] | None = {} if args.kind == "stability" else None
-        bags = run_all(runs, out, args.jobs, progress, failures)
+        # friction: the calibration, then the run (each commands every tick itself)
+        jobs = 1 if args.kind == "friction" else args.jobs
+        bags = run_all(runs, out, jobs, progress, failures)
         failed = [
             {**runs[i].condition, "bag": runs[i].name, "error": msg}
             for i, msg in sorted((failures or {}).items())

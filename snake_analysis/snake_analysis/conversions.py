@@ -63,13 +63,16 @@ def _joints(msgs) -> JointSeries:
     t = np.array([stamp(m) for m in msgs])
     pos = np.full((len(msgs), len(names)), np.nan)
     vel = np.full((len(msgs), len(names)), np.nan)
+    eff = np.full((len(msgs), len(names)), np.nan)
     for r, m in enumerate(msgs):
         for j, n in enumerate(m.name):
             if j < len(m.position):
                 pos[r, col[n]] = m.position[j]
             if j < len(m.velocity):
                 vel[r, col[n]] = m.velocity[j]
-    return JointSeries(t, names, pos, vel)
+            if j < len(m.effort):
+                eff[r, col[n]] = m.effort[j]
+    return JointSeries(t, names, pos, vel, eff if np.isfinite(eff).any() else None)
 
 
 def _pad(rows, width, fill=0.0, dtype=float) -> np.ndarray:
@@ -191,6 +194,11 @@ def read_recording(bag_dir: str | os.PathLike, wanted: Iterable[str] | None = No
         if msgs:
             setattr(rec, FIELDS.get(key, key), BUILDERS[key](_sorted(msgs)))
     rec.parameters = bag_parameters(bag_dir)
+    text = bag_custom_data(bag_dir).get(CONDITION_KEY)
+    try:
+        rec.condition = json.loads(text) if text else {}
+    except json.JSONDecodeError:
+        rec.condition = {}
     return rec
 
 

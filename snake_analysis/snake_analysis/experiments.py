@@ -23,7 +23,19 @@ STABILITY_VOLTAGES = (4.0, 8.0)
 STABILITY_MODULES = 8
 STABILITY_ANCHOR_MODULES = 4
 STABILITY_PUSHES = 1
-FRICTION_SPEEDS_MM_S = (0.5, 1.0, 2.0, 3.0, 4.5, 6.0, 8.0, 10.0, 12.0)
+# The extended protocol: 0.01-0.5 mm/s for the low-speed regime, then up to just
+# below the L12's 13 mm/s; none at the stiction band's edge v_b = 1 mm/s, where a
+# level's measured speed would fall on either side of it (friction.py).
+FRICTION_SPEEDS_MM_S = (0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 2.0, 3.0, 4.5, 6.0, 8.0, 10.0, 12.0)
+# The calibration run: the same profile without contact load (on the robot: the
+# head module lifted), so the current is the actuator's no-load current.
+NO_LOAD = {
+    "pipe.surface": "dry",
+    "friction.model": "coulomb",
+    "friction.mu_coulomb": 0.0,
+    "friction.mu_static": 0.0,
+    "friction.mu_viscous": 0.0,
+}
 FRICTION_MODULES = 4
 RECTILINEAR_PROTRUSION = 0.04  # m, the paper's 40 mm
 

@@ -36,6 +36,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import least_squares
+from scipy.stats import chi2
+from scipy.stats import t as student_t
 
 MODELS = ("coulomb", "viscous", "stiction", "stribeck")
 PARAMS: dict[str, tuple[str, ...]] = {
@@ -114,6 +116,24 @@ class Fit:
     bic: float
     converged: bool
     covariance: np.ndarray = field(repr=False, compare=False)
+    at_bound: tuple[str, ...] = ()  # parameters the fit left on a bound of BOUNDS
+    floor: float = 0.0  # the resolution's share added to rss in the criteria
+
+    def interval(self, name: str, level: float = 0.95) -> tuple[float, float] | None:
+        """Student-t interval of one parameter (n - p degrees of freedom); None when the
+        data do not identify it."""
+        se = self.stderr[name]
+        if se is None:
+            return None
+        q = float(student_t.ppf(0.5 + level / 2.0, max(self.n - self.k, 1)))
+        return self.params[name] - q * se, self.params[name] + q * se
+
+    def identifiable(self, name: str) -> bool:
+        """The data constrain it: a finite standard error, and its 95 % interval is
+        narrower than the parameter's whole range."""
+        ci = self.interval(name)
+        lo, hi = BOUNDS[name]
+        return ci is not None and (ci[1] - ci[0]) < (hi - lo)
 
     @property
     def k(self) -> int:
@@ -138,6 +158,11 @@ class Fit:
             "aicc": self.aicc,
             "bic": self.bic,
             "converged": self.converged,
+            "ci95": {
+                k: (list(self.interval(k)) if self.interval(k) else None) for k in self.params
+            },
+            "unidentifiable": [k for k in self.params if not self.identifiable(k)],
+            "at_bound": list(self.at_bound),
         }
 
 
@@ -187,8 +212,14 @@ def fit(
     stick_velocity: float = DEFAULT_STICK_VELOCITY,
     min_speed: float = 0.0,
     force_resolution: float = DEFAULT_FORCE_RESOLUTION,
+    sigma=None,
 ) -> Fit:
     """Least-squares fit of one law to friction force [N] against velocity [m/s].
+
+    With sigma (the standard error of every point, e.g. of a speed level's mean;
+    fit_levels), the residuals are weighted by 1 / sqrt(sigma^2 + r^2 / 12) and the
+    covariance is scaled by the weighted residual variance (the errors' scale is
+    estimated, their ratios are trusted).
 
     Residuals are in newtons: F - F_N g(v; theta). The parameter covariance is
     s^2 (J^T J)^-1 with s^2 = (RSS + n r^2 / 12) / (n - p) (r: force_resolution),
@@ -199,6 +230,16 @@ def fit(
     if model not in PARAMS:
         raise ValueError(f"unknown friction model {model!r} (one of {', '.join(MODELS)})")
     v, f, fn = _clean(velocity, force_n, normal_force, min_speed)
+    if sigma is None:
+        weight = np.ones_like(v)
+        floor_var = force_resolution**2 / 12.0
+    else:
+        se = np.broadcast_to(np.asarray(sigma, dtype=float), np.shape(velocity)).ravel()
+        se = se[np.abs(np.asarray(velocity, dtype=float).ravel()) > min_speed]
+        if not np.all(np.isfinite(se)) or np.any(se < 0):
+            raise FitError("standard errors must be finite and >= 0")
+        weight = 1.0 / np.sqrt(se**2 + force_resolution**2 / 12.0)
+        floor_var = None  # the quantisation variance in weighted units, below
     names = PARAMS[model]
     p = len(names)
     if v.size <= p + 1:
@@ -208,7 +249,8 @@ def fit(
     x0 = np.clip(_initial(model, v, f / fn, stick_velocity), lower, upper)
 
     def residual(x):
-        return f - fn * coefficient(model, v, dict(zip(names, x, strict=True)), stick_velocity)
+        params = dict(zip(names, x, strict=True))
+        return weight * (f - fn * coefficient(model, v, params, stick_velocity))
 
     best = None
     starts = [x0]
@@ -222,21 +264,33 @@ def fit(
                 x[names.index("stribeck_exponent")] = k
                 starts.append(np.clip(x, lower, upper))
     for x_start in starts:
-        res = least_squares(residual, x_start, bounds=(lower, upper), x_scale="jac")
+        res = least_squares(residual, x_start, bounds=(lower, upper), x_scale="jac", max_nfev=60)
         if best is None or res.cost < best.cost:
             best = res
     rss = float(2.0 * best.cost)
     n = v.size
-    floor = n * force_resolution**2 / 12.0
+    # the resolution's variance r^2 / 12 per point joins the residuals (module docstring)
+    floor = (
+        n * floor_var
+        if floor_var is not None
+        else float(np.sum(weight**2)) * force_resolution**2 / 12.0
+    )
     cov = _covariance(best.jac, rss + floor, n, p)
     stderr = {}
     for i, name in enumerate(names):
         var = cov[i, i]
         stderr[name] = float(math.sqrt(var)) if np.isfinite(var) and var >= 0 else None
     aic, aicc, bic = information_criteria(rss + floor, n, p)
+    params = {name: float(x) for name, x in zip(names, best.x, strict=True)}
+    at_bound = [
+        name
+        for name in names
+        if min(abs(params[name] - BOUNDS[name][0]), abs(params[name] - BOUNDS[name][1]))
+        <= 1e-6 * max(1.0, abs(params[name]))
+    ]
     return Fit(
         model=model,
-        params={name: float(x) for name, x in zip(names, best.x, strict=True)},
+        params=params,
         stderr=stderr,
         n=n,
         rss=rss,
@@ -245,6 +299,8 @@ def fit(
         bic=bic,
         converged=bool(best.success),
         covariance=cov,
+        at_bound=tuple(at_bound),
+        floor=floor,
     )
 
 
@@ -306,15 +362,29 @@ def select(fits: Sequence[Fit], criterion: str = "bic") -> Fit:
 
 @dataclass(frozen=True)
 class Asymmetry:
-    """The best law fitted to each direction separately."""
+    """One law shared by both directions against one per direction (nested models).
+
+    The direction-specific model has twice the parameters; the likelihood-ratio
+    statistic n ln(RSS_shared / RSS_separate) is chi^2 with k degrees of freedom
+    when the surface is symmetric, and BIC decides (symmetric when the shared
+    model's BIC is the lower): one test for the whole law, no per-parameter
+    multiplicity."""
 
     model: str
+    shared: Fit
     positive: Fit
     negative: Fit
+    lr_statistic: float
+    p_value: float
+    bic_shared: float
+    bic_separate: float
     # (p+ - p-) / mean(p+, p-) per parameter, with its propagated standard error
     relative: dict[str, float | None]
     relative_stderr: dict[str, float | None]
-    symmetric: bool  # every parameter's difference within 2 standard errors
+
+    @property
+    def symmetric(self) -> bool:
+        return self.bic_shared <= self.bic_separate
 
     def to_dict(self) -> dict:
         return {
@@ -323,39 +393,122 @@ class Asymmetry:
             "negative": {"params": self.negative.params, "stderr": self.negative.stderr},
             "relative_difference": self.relative,
             "relative_difference_stderr": self.relative_stderr,
-            "symmetric_within_2_sigma": self.symmetric,
+            "lr_statistic": self.lr_statistic,
+            "lr_dof": len(self.shared.params),
+            "p_value": self.p_value,
+            "bic_shared": self.bic_shared,
+            "bic_separate": self.bic_separate,
+            "symmetric": self.symmetric,
         }
 
 
-def asymmetry(model: str, velocity, force_n, normal_force, **kw) -> Asymmetry:
-    """Fit `model` to v > 0 and to v < 0 (mirrored) and compare parameter by parameter."""
+def asymmetry(model: str, velocity, force_n, normal_force, sigma=None, **kw) -> Asymmetry:
+    """Fit `model` to both directions at once and to v > 0 and v < 0 separately."""
     v = np.asarray(velocity, dtype=float).ravel()
     f = np.asarray(force_n, dtype=float).ravel()
     fn = np.broadcast_to(np.asarray(normal_force, dtype=float), v.shape).ravel()
-    pos = v > 0
-    neg = v < 0
-    fit_pos = fit(model, v[pos], f[pos], fn[pos], **kw)
-    fit_neg = fit(model, v[neg], f[neg], fn[neg], **kw)
+    se = None if sigma is None else np.broadcast_to(np.asarray(sigma, float), v.shape).ravel()
+    pos, neg = v > 0, v < 0
+
+    def part(mask):
+        return fit(model, v[mask], f[mask], fn[mask], sigma=None if se is None else se[mask], **kw)
+
+    shared = part(pos | neg)
+    fit_pos, fit_neg = part(pos), part(neg)
+    n, k = shared.n, shared.k
+    rss_shared = max(shared.rss + shared.floor, 1e-300)
+    rss_sep = max(fit_pos.rss + fit_neg.rss + fit_pos.floor + fit_neg.floor, 1e-300)
+    lr = max(n * math.log(rss_shared / rss_sep), 0.0)
+    bic_shared = n * math.log(rss_shared / n) + (k + 1) * math.log(n)
+    bic_sep = n * math.log(rss_sep / n) + (2 * k + 1) * math.log(n)
     relative: dict[str, float | None] = {}
     rel_se: dict[str, float | None] = {}
-    symmetric = True
     for name in PARAMS[model]:
         a, b = fit_pos.params[name], fit_neg.params[name]
         sa, sb = fit_pos.stderr[name], fit_neg.stderr[name]
         mean = 0.5 * (a + b)
         if mean > 0:
             relative[name] = (a - b) / mean
-            if sa is not None and sb is not None:
-                # |d/da| = b / mean^2 and |d/db| = a / mean^2 of (a - b) / mean
-                rel_se[name] = math.hypot(b * sa, a * sb) / mean**2
-            else:
-                rel_se[name] = None
+            # |d/da| = b / mean^2 and |d/db| = a / mean^2 of (a - b) / mean
+            ok = sa is not None and sb is not None
+            rel_se[name] = math.hypot(b * sa, a * sb) / mean**2 if ok else None
         else:
-            relative[name] = None
-            rel_se[name] = None
-        if sa is not None and sb is not None and abs(a - b) > 2 * math.hypot(sa, sb):
-            symmetric = False
-    return Asymmetry(model, fit_pos, fit_neg, relative, rel_se, symmetric)
+            relative[name] = rel_se[name] = None
+    return Asymmetry(
+        model, shared, fit_pos, fit_neg, lr, float(chi2.sf(lr, k)), bic_shared, bic_sep,
+        relative, rel_se,
+    )  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Level:
+    """One speed segment reduced to its means: an independent observation."""
+
+    velocity: float  # m/s, mean over the segment's steady part
+    force: float  # N, mean, signed with the velocity
+    normal_force: float  # N
+    stderr: float  # N, standard error of the mean force (block means)
+    samples: int
+
+
+def levels(
+    velocity, force_n, normal_force, segment, blocks: int = 5, trim: float = 0.2
+) -> list[Level]:
+    """Per segment (an integer label per sample; < 0 = not in a segment) the means of
+    its steady part (the first `trim` of it dropped: acceleration, breakaway) and the
+    standard error of the mean force from `blocks` contiguous block means: samples
+    within a segment are correlated, blocks of a constant-speed segment nearly not,
+    so the levels, not the samples, are the independent observations."""
+    v = np.asarray(velocity, float).ravel()
+    f = np.asarray(force_n, float).ravel()
+    fn = np.broadcast_to(np.asarray(normal_force, float), v.shape).ravel()
+    seg = np.asarray(segment).ravel()
+    out = []
+    for label in sorted(set(int(x) for x in seg[seg >= 0])):
+        idx = np.flatnonzero(seg == label)
+        idx = idx[int(trim * idx.size) :]
+        if idx.size < 2 * blocks:
+            continue
+        parts = np.array_split(idx, blocks)
+        means = np.array([f[p].mean() for p in parts])
+        out.append(
+            Level(
+                float(v[idx].mean()),
+                float(f[idx].mean()),
+                float(fn[idx].mean()),
+                float(means.std(ddof=1) / math.sqrt(blocks)),
+                int(idx.size),
+            )
+        )
+    return out
+
+
+def analyse_levels(
+    found: Sequence[Level],
+    *,
+    criterion: str = "bic",
+    models: Sequence[str] = MODELS,
+    **kw,
+) -> FrictionResult:
+    """analyse() on segment means, weighted by their sample counts.
+
+    Every level's mean has the variance s^2 / n_i of its samples' spread s (pooled
+    over the levels from their block standard errors): weights from the counts,
+    not from each level's own five-block estimate, which scatters by about a third
+    and would make the fit trust the levels whose noise it underestimated."""
+    if len(found) < 3:
+        raise FitError(f"{len(found)} speed levels: need at least 3")
+    v = np.array([x.velocity for x in found])
+    f = np.array([x.force for x in found])
+    fn = np.array([x.normal_force for x in found])
+    return analyse(v, f, fn, criterion=criterion, models=models, sigma=level_sigma(found), **kw)
+
+
+def level_sigma(found: Sequence[Level]) -> np.ndarray:
+    """Standard error of every level's mean: s / sqrt(n_i), s pooled over the levels."""
+    n = np.array([x.samples for x in found], dtype=float)
+    spread = math.sqrt(float(np.mean(np.array([x.stderr for x in found]) ** 2 * n)))
+    return spread / np.sqrt(n)
 
 
 @dataclass(frozen=True)
@@ -388,6 +541,6 @@ def analyse(
     best = select(fits, criterion)
     try:
         asym = asymmetry(best.model, velocity, force_n, normal_force, **kw)
-    except FitError:
+    except (FitError, ValueError):
         asym = None  # one direction only
     return FrictionResult(fits, best, criterion, asym)

@@ -42,10 +42,17 @@ class CycleResult:
     predicted_m: float
     backslide_m: float  # largest backward excursion of the head within the cycle
     source: str  # "body_state" or "head_range"
+    backward_m: float = 0.0  # the head's backward travel within the cycle, summed
+    eq1_m: float | None = None  # eq. (1) for the run's geometry (concertina only)
 
     @property
     def ratio(self) -> float | None:
         return self.head_advance_m / self.predicted_m if self.predicted_m > 0 else None
+
+    @property
+    def loss_m(self) -> float:
+        """What the cycle fell short of its prediction (eq. 1/2, or l for rectilinear)."""
+        return self.predicted_m - self.head_advance_m
 
     def to_dict(self) -> dict:
         return {
@@ -56,6 +63,11 @@ class CycleResult:
             "predicted_m": self.predicted_m,
             "ratio": self.ratio,
             "backslide_m": self.backslide_m,
+            "backward_m": self.backward_m,
+            "loss_m": self.loss_m,
+            "loss_fraction": self.loss_m / self.predicted_m if self.predicted_m > 0 else None,
+            "eq1_m": self.eq1_m,
+            "loss_eq1_m": None if self.eq1_m is None else self.eq1_m - self.head_advance_m,
             "source": self.source,
         }
 
@@ -110,12 +122,36 @@ def _range_at(r: RangeSeries, at: float, window: float) -> float:
     return _sample(t, x, at)
 
 
-def _backslide(t: np.ndarray, x: np.ndarray, t0: float, t1: float) -> float:
+def _backslide(t: np.ndarray, x: np.ndarray, t0: float, t1: float) -> tuple[float, float]:
+    """(largest backward excursion from the running maximum, summed backward steps)."""
     inside = (t >= t0) & (t <= t1)
     seg = x[inside]
     if seg.size < 2:
-        return 0.0
-    return float(np.max(np.maximum.accumulate(seg) - seg))
+        return 0.0, 0.0
+    steps = np.diff(seg)
+    return float(np.max(np.maximum.accumulate(seg) - seg)), float(-np.sum(steps[steps < 0]))
+
+
+def eq1_distance(rec: Recording) -> float | None:
+    """Eq. (1), delta = 2 L (1 - cos asin(D/L)) + 2 l, for the run's robot and pipe
+    (D: the one lateral clearance, snake_common.pipe_geometry); None for another
+    pattern than the concertina or without the parameters."""
+    p = rec.parameters
+    if p.get("gait.pattern", "concertina") != "concertina":
+        return None
+    try:
+        from snake_common.pipe_geometry import lateral_clearance
+        from snake_gait.geometry import predicted_cycle_distance_eq1
+
+        width = lateral_clearance(
+            str(p.get("pipe.shape", "rectangular")), float(p["pipe.diameter"]),
+            float(p["robot.module_width"]), float(p.get("robot.module_height", 0.047)),
+        )  # fmt: skip
+        return predicted_cycle_distance_eq1(
+            float(p["robot.module_length"]), width, float(p["gait.linear_protrusion"])
+        )
+    except (KeyError, TypeError, ValueError):
+        return None
 
 
 def analyse(rec: Recording, window: float = RANGE_WINDOW_S) -> list[CycleResult]:
@@ -125,13 +161,24 @@ def analyse(rec: Recording, window: float = RANGE_WINDOW_S) -> list[CycleResult]
     if not windows:
         raise RecordingError(f"{rec.name or 'recording'}: no completed gait cycle")
     results = []
+    eq1 = eq1_distance(rec)
     if rec.body is not None:
         t, x = rec.body.t, rec.body.head_x
         for w in windows:
             adv = _sample(t, x, w.t_end) - _sample(t, x, w.t_start)
-            back = _backslide(t, x, w.t_start, w.t_end)
+            back, backward = _backslide(t, x, w.t_start, w.t_end)
             results.append(
-                CycleResult(w.cycle, w.t_start, w.t_end, adv, w.predicted_m, back, "body_state")
+                CycleResult(
+                    w.cycle,
+                    w.t_start,
+                    w.t_end,
+                    adv,
+                    w.predicted_m,
+                    back,
+                    "body_state",
+                    backward,
+                    eq1,
+                )
             )
         return results
     if rec.head_range is None:
@@ -140,9 +187,11 @@ def analyse(rec: Recording, window: float = RANGE_WINDOW_S) -> list[CycleResult]
     ok = r.valid()
     for w in windows:
         adv = _range_at(r, w.t_start, window) - _range_at(r, w.t_end, window)
-        back = _backslide(r.t[ok], -r.range[ok], w.t_start, w.t_end)
+        back, backward = _backslide(r.t[ok], -r.range[ok], w.t_start, w.t_end)
         results.append(
-            CycleResult(w.cycle, w.t_start, w.t_end, adv, w.predicted_m, back, "head_range")
+            CycleResult(
+                w.cycle, w.t_start, w.t_end, adv, w.predicted_m, back, "head_range", backward, eq1
+            )
         )
     return results
 
@@ -166,6 +215,8 @@ def summarise(results: list[CycleResult]) -> dict:
         "cycles": [r.to_dict() for r in results],
         "total_advance_m": measured,
         "total_predicted_m": predicted,
+        "total_loss_m": predicted - measured,
+        "total_backward_m": sum(r.backward_m for r in results),
         "ratio": measured / predicted if predicted > 0 else None,
         "source": results[0].source if results else None,
     }

@@ -123,9 +123,11 @@ class JointSeries:
     names: list[str]
     position: np.ndarray  # (T, J)
     velocity: np.ndarray  # (T, J), NaN where not sent
+    effort: np.ndarray | None = None  # (T, J): N m / N, None when never sent
 
     def __post_init__(self):
-        _check_lengths("joints", self.t, position=self.position, velocity=self.velocity)
+        extra = {} if self.effort is None else {"effort": self.effort}
+        _check_lengths("joints", self.t, position=self.position, velocity=self.velocity, **extra)
 
     def column(self, name: str) -> int:
         try:
@@ -146,6 +148,7 @@ class Recording:
     joint_states: JointSeries | None = None
     joint_commands: JointSeries | None = None
     parameters: dict = field(default_factory=dict)  # what the run was started with, if known
+    condition: dict = field(default_factory=dict)  # the experiment's condition record, if any
 
     def require(self, *names: str) -> None:
         missing = [n for n in names if getattr(self, n) is None]
