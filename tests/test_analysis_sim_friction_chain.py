@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from snake_analysis.experiments import FrictionProfile
 from snake_analysis.recording import BodySeries, JointSeries, ModuleSeries, Recording
+from snake_analysis.results import write_summary
 from snake_sim.friction import PRESETS
 from snake_sim.model import SimConfig, SnakeSim
 
@@ -89,6 +90,13 @@ def test_friction_through_the_current_recovers_the_sims_surface(surface, calibra
         )
     assert s["levels"] == 2 * len(SPEEDS)
     assert all(f["n"] == 2 * len(SPEEDS) for f in s["fits"])
+    # the same bags analysed twice: byte-identical summaries
+    again = analyses.analyse("friction", [calibration, run], tmp_path / "again")
+    write_summary(tmp_path, s)
+    write_summary(tmp_path / "again", again)
+    assert (tmp_path / "summary.json").read_text() == (
+        tmp_path / "again" / "summary.json"
+    ).read_text()
 
 
 def test_without_calibration_the_no_load_current_is_flagged(tmp_path):

@@ -75,3 +75,29 @@ def test_the_approach_forms_the_anchor_from_a_straight_robot():
 def test_geometry_that_cannot_run_the_test_is_refused(over, words):
     with pytest.raises(GaitError, match=words):
         plan_for(**over)
+
+
+@pytest.mark.integration
+def test_gait_planner_runs_anchor_test_pushes(graph):
+    # the pattern through the node, as on the robot: a goal's cycles are the pushes
+    from sensor_msgs.msg import JointState
+    from test_gait_planner_node import FAST, Goal, start
+
+    from snake_msgs.msg import GaitState
+
+    # f = 4 of N = 8 leaves no concertina: the node's own pattern must be anchor_test
+    params = dict(FAST, **{"gait.closed_loop": False, "gait.anchor_modules": 4,
+                           "gait.pattern": "anchor_test"})  # fmt: skip
+    start(graph, **params)
+    plan = build_plan(resolve_gait(params))
+    states = graph.subscribe("/snake/gait_state", GaitState)
+    goal = Goal(graph, cycles=2, pattern="anchor_test")
+    result = goal.result(timeout=60.0).result
+    assert result.success, result.message
+    assert result.cycles_completed == 2
+    anchored = {tuple(s.anchored) for s in states if s.phase > 0}
+    assert anchored == {(False,) * 4 + (True,) * 4}
+    assert {s.pattern for s in states if s.phase > 0} == {"anchor_test"}
+    last = graph.wait_for_message("/snake/joint_commands", JointState, timeout=5.0)
+    assert np.allclose(last.position, plan.phases[-1].q_end, atol=1e-9)
+    goal.destroy()
