@@ -152,8 +152,10 @@ def friction_samples(
 
 
 def is_calibration(rec: Recording) -> bool:
-    """A no-load calibration run of the friction profile (snake-experiment friction)."""
-    return rec.condition.get("role") == "calibration"
+    """A no-load calibration run of the friction profile: stored so by snake-experiment
+    friction, or a bag recorded elsewhere whose directory name starts with
+    "calibration"."""
+    return rec.condition.get("role") == "calibration" or rec.name.startswith("calibration")
 
 
 def analyse_friction(recordings: Sequence[Recording], out: Path, criterion: str = "bic") -> dict:
