@@ -49,4 +49,8 @@ def test_default_stability_sweep_is_the_papers():
         "pipe.slope_deg": c.slope_deg,
         "supply_voltage": c.voltage,
         "gait.anchor_curve": c.curve,
+        # the paper's set-up: eight modules, the rear four anchoring (anchor_test)
+        "gait.pattern": "anchor_test",
+        "robot.module_count": 8,
+        "gait.anchor_modules": 4,
     }
