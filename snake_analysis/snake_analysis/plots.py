@@ -298,11 +298,11 @@ def stability_matrix(conditions: Sequence[dict], path: Path) -> Path:
         floor_mm = c.get("noise_floor_mm", 1.0 / 6.0)
         if d is None:
             text[(r, k)] = "err"
-        elif 1e3 * d <= floor_mm:
-            text[(r, k)] = f"<{floor_mm:.2f}"  # below the DIC resolution
         else:
             slips = c.get("slip_count")
-            text[(r, k)] = f"{1e3 * d:.1f}" + (f"\n{slips} slip" if slips else "")
+            # every cell's displacement; "(< res)" below the DIC resolution
+            below = "\n(< res)" if 1e3 * d <= floor_mm else ""
+            text[(r, k)] = f"{1e3 * d:.2f}" + below + (f"\n{slips} slip" if slips else "")
     fig, axes = _figure(max(4.5, 1.6 + 0.75 * len(cols)), 1.3 + 0.32 * len(rows))
     ax = axes[0, 0]
     from matplotlib.colors import ListedColormap
@@ -315,8 +315,8 @@ def stability_matrix(conditions: Sequence[dict], path: Path) -> Path:
     ax.grid(False)
     ax.set_title("Anchor stability")
     ax.set_xlabel(
-        "green: stable, red: failed, white: not analysed; numbers: max anchor displacement "
-        "[mm] over the run (< floor: below the 1/6 mm resolution), phases with a slip",
+        "green: stable, red: failed, white: not analysed\n"
+        "max anchor displacement [mm] over the run; (< res): below 1/6 mm; n slip: phases",
         fontsize=7,
     )
     return _save(fig, path)
