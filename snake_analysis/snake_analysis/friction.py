@@ -66,6 +66,7 @@ DEFAULT_STICK_VELOCITY = 1e-3  # m/s, v_b: 1/13 of the linear actuator's 13 mm/s
 # each sample's residual in the information criteria (see the module docstring).
 DEFAULT_FORCE_RESOLUTION = 1e-3
 CRITERIA = ("bic", "aic", "aicc")
+ASYMMETRY_LEVEL = 0.05  # the likelihood-ratio test's level for calling a surface asymmetric
 
 
 class FitError(ValueError):
@@ -366,9 +367,9 @@ class Asymmetry:
 
     The direction-specific model has twice the parameters; the likelihood-ratio
     statistic n ln(RSS_shared / RSS_separate) is chi^2 with k degrees of freedom
-    when the surface is symmetric, and BIC decides (symmetric when the shared
-    model's BIC is the lower): one test for the whole law, no per-parameter
-    multiplicity."""
+    when the surface is symmetric: one test for the whole law, no per-parameter
+    multiplicity. `symmetric` is the test's decision at ASYMMETRY_LEVEL; both BICs
+    are reported."""
 
     model: str
     shared: Fit
@@ -384,7 +385,10 @@ class Asymmetry:
 
     @property
     def symmetric(self) -> bool:
-        return self.bic_shared <= self.bic_separate
+        """The likelihood-ratio test does not reject the shared law at 5 %. (BIC's
+        penalty, ln n per parameter, is only 2.3 for the ten levels of a short run: it
+        would call a symmetric surface asymmetric about one time in ten.)"""
+        return self.p_value >= ASYMMETRY_LEVEL
 
     def to_dict(self) -> dict:
         return {
@@ -398,6 +402,8 @@ class Asymmetry:
             "p_value": self.p_value,
             "bic_shared": self.bic_shared,
             "bic_separate": self.bic_separate,
+            "bic_prefers_shared": self.bic_shared <= self.bic_separate,
+            "test_level": ASYMMETRY_LEVEL,
             "symmetric": self.symmetric,
         }
 
