@@ -44,6 +44,7 @@ class FrictionModel(StrEnum):
 class GaitPattern(StrEnum):
     CONCERTINA = "concertina"
     RECTILINEAR = "rectilinear"
+    ANCHOR_TEST = "anchor_test"  # rear anchor held while the front pushes (docs/gait.md)
 
 
 class AnchorCurve(StrEnum):
