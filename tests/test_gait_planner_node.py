@@ -367,7 +367,10 @@ def test_closed_loop_with_kinematic_sim_advances_eq1(graph):
         "robot.servo_torque": 20.0,  # ideal anchoring: strong servos, high friction
         "friction.mu_coulomb": 1.0,
     }
-    graph.start("kinematic_sim", params=dict(shared_params, **{"sim.mode": "fast"}))
+    # In the rigid limit (docs/sim.md): with the coupled statics, 20 N m servos pressing
+    # mu = 1 walls load the linear joints past their 42 N, which is physics, not the loop.
+    sim_params = {"sim.mode": "fast", "sim.statics": "decoupled"}
+    graph.start("kinematic_sim", params=dict(shared_params, **sim_params))
     start(graph, **{"use_sim_time": True, "gait.closed_loop": True, "gait.phase_timeout_s": 5.0})
     plan = build_plan(resolve_gait({}))
     bodies = graph.subscribe("/snake/body_state", BodyState, QoSProfile(depth=1000))
