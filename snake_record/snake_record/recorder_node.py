@@ -3,7 +3,11 @@
 Serialized (raw) subscriptions, QoS adapted to the publishers the way rosbag2 does, new topics
 found by polling the graph, a flush + fsync every recorder.flush_interval_s so that a crash
 loses at most that much, services to start/stop/pause/resume/split, status on /diagnostics.
-Everything runs in the executor's one thread, so the bag writer needs no locking.
+With recorder.step_topics it is a consumer of a fast-mode simulator: it publishes on
+step_received the sim time up to which it has taken every step topic, and the simulator
+steps no further. The state, per-topic accounting and the before-/clock buffer live in
+snake_record.session; this node wires them to rclpy. Everything runs in the executor's one
+thread, so the bag writer needs no locking.
 """
 
 from __future__ import annotations
@@ -17,8 +21,11 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
 from snake_common.params import ParamSpec
 from snake_common.ros_params import declare
+from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
 from snake_record.bag_writer import COMPRESSION, BagWriter
@@ -31,11 +38,11 @@ from snake_record.conversions import (
     type_hash_string,
 )
 from snake_record.errors import BagConfigError, BagError, BagWriteError
-from snake_record.loss import SequenceGaps
 from snake_record.node_support import logger, run_node
 from snake_record.qos import adapt_request_to_offers
 from snake_record.schema import DefinitionSource
 from snake_record.selection import TopicSelection
+from snake_record.session import RecordingSession, State, TopicRecord
 
 NAME = "recorder"
 DEFAULT_NAMESPACE = "/snake"
@@ -111,9 +118,11 @@ ARRAYS = {
     "recorder.topics": "topics to record (absolute names, or relative to the namespace)",
     "recorder.exclude": "topics never to record",
     "recorder.custom_data": "key=value pairs for metadata.yaml's custom_data",
+    "recorder.step_topics": "topics stamped once per sim step; when set, the recorder "
+    "publishes step_received and a fast-mode kinematic_sim waits for it",
 }
-MAX_BEFORE_CLOCK = 100_000  # messages kept while use_sim_time has no /clock yet
-RECORDING, PAUSED, STOPPED, FAILED = "recording", "paused", "stopped", "failed"
+STEP_RECEIVED = "step_received"  # docs/design.md "Extensions"
+DIAGNOSTICS = "/diagnostics"
 
 
 def parse_custom_data(items: list[str]) -> dict[str, str]:
@@ -150,21 +159,23 @@ class RecorderNode(Node):
         self.definitions = DefinitionSource()
         # Receive time is the middleware's stamp, unless the graph runs on /clock.
         self._sim_time = bool(self.get_parameter("use_sim_time").value)
+        step_topics = tuple(self.resolve_topic_name(t) for t in self.params["recorder.step_topics"])
+        self.session = RecordingSession(self._sim_time, step_topics)
         self.output = Path(self.params["recorder.output"] or default_bag_name()).absolute()
         self.bags: list[Path] = []
         self.writer: BagWriter | None = None
-        self.state = STOPPED
-        self.failure = ""
         self._subs: dict[str, object] = {}
-        self._topic_meta: dict[str, tuple] = {}
-        self._lost: dict[str, int] = {}
         self._skipped: set[str] = set()
-        self._not_recorded = 0
-        self._before_clock: list[tuple] = []
-        self._gaps: dict[str, SequenceGaps] = {}
-        self._write_lost: dict[str, int] = {}
-        self._publisher_counts: dict[str, int] = {}
-        self._requests: dict[str, object] = {}
+        self._step_pub = None
+        self._announced = False
+        if step_topics:
+            # Transient local: a simulator that starts after us still hears where we are.
+            latched = QoSProfile(
+                depth=1,
+                reliability=ReliabilityPolicy.RELIABLE,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL,
+            )
+            self._step_pub = self.create_publisher(Header, STEP_RECEIVED, latched)
 
         self._diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         for action in ("start", "stop", "pause", "resume", "split"):
@@ -211,13 +222,18 @@ class RecorderNode(Node):
         self.bags.append(bag_dir)
         for topic in self._subs:
             self._add_to_bag(topic)
-        self.state = PAUSED if paused else RECORDING
+        self.session.started(paused)
         self.log().info(f"recording to {bag_dir} ({self.state}, compression {writer.compression})")
 
+    @property
+    def state(self) -> str:
+        return self.session.state.value
+
     def _close_bag(self) -> None:
-        if self._before_clock and self.writer is not None:
+        if self.writer is not None:
             # Stopped before any /clock arrived: these messages can only be stamped 0.
-            self._write_before_clock(0)
+            self._write_all(self.session.release(0))
+            self._write_final_status()
         writer, self.writer = self.writer, None
         if writer is None:
             return
@@ -231,15 +247,13 @@ class RecorderNode(Node):
             self._fail(exc)
 
     def _fail(self, exc: BagError) -> None:
-        if self.state != FAILED:
+        if self.session.fail(str(exc)):
             self.log().error(f"recording stopped: {exc}; files closed earlier are intact")
-        self.state = FAILED
-        self.failure = str(exc)
 
     def finish(self) -> int:
         """Close the bag; 1 when recording had failed, else 0."""
         self._close_bag()
-        return 1 if self.state == FAILED else 0
+        return 1 if self.session.state is State.FAILED else 0
 
     # -- topics ------------------------------------------------------------------------------
     def _discover(self) -> None:
@@ -257,6 +271,7 @@ class RecorderNode(Node):
             if not publishers:
                 continue  # only subscribers so far: nothing to adapt the QoS to
             self._subscribe(topic, types[0], publishers)
+        self._announce()
 
     def _subscribe(self, topic: str, type_name: str, publishers) -> None:
         try:
@@ -269,12 +284,17 @@ class RecorderNode(Node):
         offers = [qos_from_rclpy(p.qos_profile) for p in publishers]
         request = adapt_request_to_offers(offers)
         hashes = {type_hash_string(p.topic_type_hash) for p in publishers} - {""}
-        self._topic_meta[topic] = (type_name, definition, offers, min(hashes, default=""))
-        self._lost[topic] = 0
-        self._gaps[topic] = SequenceGaps()
-        self._write_lost[topic] = 0
-        self._publisher_counts[topic] = len(publishers)
-        self._requests[topic] = request
+        self.session.add(
+            topic,
+            TopicRecord(
+                type_name,
+                definition,
+                offers,
+                min(hashes, default=""),
+                request,
+                publishers=len(publishers),
+            ),
+        )
         events = SubscriptionEventCallbacks(
             message_lost=functools.partial(self._on_lost, topic),
         )
@@ -293,12 +313,9 @@ class RecorderNode(Node):
 
     def _check_publishers(self, topic: str) -> None:
         """On a change of publishers: restart gap counting, warn about incompatible QoS."""
-        count = self.count_publishers(topic)
-        if count == self._publisher_counts[topic]:
+        if not self.session.publishers_changed(topic, self.count_publishers(topic)):
             return
-        self._publisher_counts[topic] = count
-        self._gaps[topic].restart()
-        request = self._requests[topic]
+        request = self.session.topics[topic].request
         for info in self.get_publishers_info_by_topic(topic):
             offer = qos_from_rclpy(info.qos_profile)
             if (request.reliability == "reliable" and offer.reliability == "best_effort") or (
@@ -314,98 +331,100 @@ class RecorderNode(Node):
     def _add_to_bag(self, topic: str) -> None:
         if self.writer is None:
             return
-        type_name, definition, offers, type_hash = self._topic_meta[topic]
+        r = self.session.topics[topic]
         try:
-            self.writer.add_topic(topic, type_name, definition, offers, type_hash)
+            self.writer.add_topic(topic, r.type_name, r.definition, r.offers, r.type_hash)
         except BagWriteError as exc:
             self._fail(exc)
 
     def _on_message(self, topic: str, data: bytes, info: dict) -> None:
-        sequence = info.get("publication_sequence_number") or 0
-        if self._publisher_counts[topic] == 1 and sequence:
-            self._gaps[topic].observe(sequence)
-        if self.state != RECORDING:
-            self._not_recorded += 1  # paused or stopped: received on purpose, not lost
-            return
-        publish_time = info.get("source_timestamp", 0)
-        if self._sim_time:
-            log_time = self.get_clock().now().nanoseconds
-            if log_time == 0 and len(self._before_clock) < MAX_BEFORE_CLOCK:
-                # No /clock yet: keep the message until sim time is known, rather than
-                # stamping it 0 (which would stretch the bag back to 1970).
-                self._before_clock.append((topic, data, publish_time, sequence))
+        session = self.session
+        now = self.get_clock().now().nanoseconds if self._sim_time else time.time_ns()
+        writes = session.receive(topic, data, info, now)
+        if writes:
+            self._write_all(writes)
+        if self._step_pub is not None and session.topics[topic].step:
+            acked = session.acknowledge()
+            if acked is not None:
+                self._publish_step(acked)
+
+    def _write_all(self, writes) -> None:
+        writer = self.writer
+        for w in writes:
+            if self.session.state is not State.RECORDING:
                 return
-            if self._before_clock:
-                self._write_before_clock(log_time)
-        else:
-            log_time = info.get("received_timestamp") or time.time_ns()
-        self._write(topic, data, log_time, publish_time, sequence)
+            try:
+                writer.write(w.topic, w.data, w.log_time, w.publish_time, w.sequence & 0xFFFFFFFF)
+            except BagWriteError as exc:
+                self.session.write_failed(w.topic)
+                self._fail(exc)
 
-    def _write(self, topic, data, log_time, publish_time, sequence) -> None:
-        try:
-            self.writer.write(topic, data, log_time, publish_time, sequence & 0xFFFFFFFF)
-        except BagWriteError as exc:
-            self._write_lost[topic] += 1
-            self._fail(exc)
+    def _publish_step(self, stamp_ns: int) -> None:
+        msg = Header(frame_id=self.get_fully_qualified_name())
+        msg.stamp.sec, msg.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        self._step_pub.publish(msg)
 
-    def _write_before_clock(self, log_time: int) -> None:
-        """Messages received before the first /clock, stamped with its time, in order."""
-        early, self._before_clock = self._before_clock, []
-        for topic, data, publish_time, sequence in early:
-            if self.state == RECORDING:
-                self._write(topic, data, log_time, publish_time, sequence)
+    def _announce(self) -> None:
+        """Once subscribed to every step topic, say so: the simulator may start stepping."""
+        if self._announced or self._step_pub is None or not self.session.ready():
+            return
+        if any(self._subs[t].get_publisher_count() == 0 for t in self.session.step_topics):
+            return  # subscribed, but not matched yet: the first messages could miss us
+        self._announced = True
+        self._publish_step(0)
+        self.log().info(f"subscribed to every step topic: pacing the simulator on {STEP_RECEIVED}")
 
     def _on_lost(self, topic: str, event) -> None:
-        self._lost[topic] += int(event.total_count_change)
+        self.session.lost_event(topic, int(event.total_count_change))
         self.log().warning(f"{event.total_count_change} message(s) lost on {topic}")
-
-    def _topic_lost(self, topic: str) -> int:
-        # Sequence gaps and the middleware's lost events may see the same loss: take the larger.
-        return max(self._lost[topic], self._gaps[topic].lost) + self._write_lost[topic]
 
     # -- timers ------------------------------------------------------------------------------
     def _flush(self) -> None:
-        if self._before_clock and self.writer is not None:
+        if self.session.before_clock and self.writer is not None:
             now = self.get_clock().now().nanoseconds
             if now:
-                self._write_before_clock(now)
-        if self.writer is not None and self.state in (RECORDING, PAUSED):
+                self._write_all(self.session.release(now))
+        if self.writer is not None and self.session.state in (State.RECORDING, State.PAUSED):
             try:
                 self.writer.flush()
             except BagWriteError as exc:
                 self._fail(exc)
 
-    def _publish_status(self) -> None:
+    def _status(self) -> DiagnosticArray:
         writer = self.writer
-        values = {"state": self.state, "bag": str(self.bags[-1]) if self.bags else ""}
+        file = ""
         if writer is not None and writer.current_file is not None:
-            values["file"] = str(writer.current_file)
+            file = str(writer.current_file)
         stats = writer.stats if writer is not None else {}
-        values["messages"] = sum(s.messages for s in stats.values())
-        values["bytes"] = sum(s.bytes for s in stats.values())
-        lost = {t: self._topic_lost(t) for t in self._subs}
-        values["lost"] = sum(lost.values())
-        values["not recorded (paused or stopped)"] = self._not_recorded
-        for topic in sorted(self._subs):
-            s = stats.get(topic)
-            values[f"{topic} messages"] = s.messages if s else 0
-            values[f"{topic} bytes"] = s.bytes if s else 0
-            values[f"{topic} lost"] = lost[topic]
-        level, message = "ok", self.state
-        if self.state == FAILED:
-            level, message = "error", f"failed: {self.failure}"
-        elif values["lost"]:
-            level, message = "warn", f"{self.state}, {values['lost']} message(s) lost"
-        self._diagnostics.publish(
-            diagnostic_array(
-                self.get_clock().now().to_msg(),
-                f"{self.get_fully_qualified_name()}: bag",
-                self.get_fully_qualified_name(),
-                level,
-                message,
-                values,
-            )
+        bag = str(self.bags[-1]) if self.bags else ""
+        level, message, values = self.session.status(stats, bag, file)
+        return diagnostic_array(
+            self.get_clock().now().to_msg(),
+            f"{self.get_fully_qualified_name()}: bag",
+            self.get_fully_qualified_name(),
+            level,
+            message,
+            values,
         )
+
+    def _publish_status(self) -> None:
+        self._diagnostics.publish(self._status())
+
+    def _write_final_status(self) -> None:
+        """The final counts (losses included) into the bag itself, on /diagnostics."""
+        if self.session.state not in (State.RECORDING, State.PAUSED):
+            return
+        writer = self.writer
+        try:
+            if not writer.has_topic(DIAGNOSTICS):
+                definition = self.definitions.get("diagnostic_msgs/msg/DiagnosticArray")
+                writer.add_topic(
+                    DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", definition, [], ""
+                )
+            now = self.get_clock().now().nanoseconds or time.time_ns()
+            writer.write(DIAGNOSTICS, serialize_message(self._status()), now, now)
+        except (BagError, OSError) as exc:
+            self.log().warning(f"could not store the final status in the bag: {exc}")
 
     # -- services ----------------------------------------------------------------------------
     @staticmethod
@@ -415,10 +434,11 @@ class RecorderNode(Node):
         return response
 
     def _srv_start(self, _request, response):
-        if self.state in (RECORDING, PAUSED):
-            return self._answer(response, False, f"already {self.state} to {self.bags[-1]}")
-        if self.state == FAILED:
-            return self._answer(response, False, f"recording failed: {self.failure}")
+        refusal = self.session.can_start()
+        if refusal is not None:
+            if self.writer is not None:
+                refusal += f" to {self.bags[-1]}"
+            return self._answer(response, False, refusal)
         try:
             self._start_bag()
         except BagConfigError as exc:  # e.g. the next bag's directory exists: try again later
@@ -433,27 +453,27 @@ class RecorderNode(Node):
             return self._answer(response, False, f"not recording ({self.state})")
         bag = self.bags[-1]
         self._close_bag()
-        if self.state == FAILED:
-            return self._answer(response, False, f"recording failed: {self.failure}")
-        self.state = STOPPED
+        if self.session.state is State.FAILED:
+            return self._answer(response, False, f"recording failed: {self.session.failure}")
+        self.session.stopped()
         return self._answer(response, True, f"bag {bag} closed")
 
     def _srv_pause(self, _request, response):
-        if self.state != RECORDING:
-            return self._answer(response, False, f"cannot pause: {self.state}")
-        self.state = PAUSED
+        refusal = self.session.pause()
+        if refusal is not None:
+            return self._answer(response, False, refusal)
         self.log().info("paused")
         return self._answer(response, True, "paused")
 
     def _srv_resume(self, _request, response):
-        if self.state != PAUSED:
-            return self._answer(response, False, f"cannot resume: {self.state}")
-        self.state = RECORDING
+        refusal = self.session.resume()
+        if refusal is not None:
+            return self._answer(response, False, refusal)
         self.log().info("resumed")
         return self._answer(response, True, "recording")
 
     def _srv_split(self, _request, response):
-        if self.writer is None or self.state == FAILED:
+        if self.writer is None or self.session.state is State.FAILED:
             return self._answer(response, False, f"cannot split: {self.state}")
         closed = self.writer.current_file
         try:

@@ -5,20 +5,13 @@ with a fixed time step and publishes everything of that step.
 
 realtime mode: a timer on the node's clock at sim.rate_hz, one step per tick.
 fast mode (sim.mode fast, or auto with use_sim_time): the node owns /clock.
-  A steady-clock timer steps as soon as the graph has caught up (the step lock):
-  after publishing /clock = t it waits until a joint_commands stamped >= t has
-  arrived when one is due (the commander's period is gait.rate_hz), at most
-  sim.lock_timeout of wall time; while it waits it repeats /clock = t every
-  CLOCK_REPEAT, so a tick lost on the way (best-effort /clock subscriptions,
-  a subscriber matched late) costs a repeat, not the command.
-  Start (sim.wait_for_commands): time stands still until a joint_commands
-  publisher exists, and then until its first command has arrived. A commander
-  on sim time (gait_planner's timer) cannot send before time moves, so time may
-  run one command period past the moment the commander appeared; there it waits
-  for the first command, at most sim.first_command_timeout of wall time (then it
-  warns and runs on without waiting until a command comes). Never when nobody
-  publishes joint_commands once time has started. sim.real_time_factor > 0
-  caps the pace. Identical inputs give identical runs, from the first step.
+  A steady-clock timer steps as soon as the graph has caught up: snake_sim.step_lock
+  decides (the commander's command for the current sim time is in, every consumer
+  that publishes step_received has taken the current step, the pace cap), this
+  node only feeds it what it sees of the graph and publishes what it says.
+  While the lock waits it repeats /clock = t every CLOCK_REPEAT, so a tick lost
+  on the way (best-effort /clock subscriptions, a subscriber matched late) costs a
+  repeat, not the command. Identical inputs give identical runs, from the first step.
 """
 
 from __future__ import annotations
@@ -35,6 +28,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState, Range
 from snake_common.node_main import run_node
 from snake_common.params import SHARED
+from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
@@ -45,6 +39,7 @@ from snake_sim.blas import limit_threads
 from snake_sim.errors import CommandError, ConfigError
 from snake_sim.model import SimConfig, SnakeSim
 from snake_sim.settings import SIM
+from snake_sim.step_lock import Event, LockSettings, StepLock
 
 NAME = "kinematic_sim"
 NAMESPACE = "/snake"
@@ -52,7 +47,7 @@ SPECS = SHARED + SIM
 MARKER_PERIOD = 0.1  # s of sim time
 DIAGNOSTIC_PERIOD = 1.0  # s of sim time
 FAST_TICK = 0.0005  # s of wall time between checks of the step lock
-CLOCK_REPEAT = 0.05  # s of wall time between repeats of the /clock the lock waits at
+CONSUMED = "step_received"  # consumers report here the sim time of the last step they took
 
 
 def _config_reason(values: dict) -> str | None:
@@ -75,25 +70,17 @@ class KinematicSim(Node):
         use_sim_time = bool(self.get_parameter("use_sim_time").value)
         self.fast = mode == "fast" or (mode == "auto" and use_sim_time)
         self.dt = 1.0 / self._values["sim.rate_hz"]
-        self.clock_time = 0.0  # published /clock, monotonic across resets
-        self.steps = 0
+        self.lock = StepLock(LockSettings.from_params(self._values), time.monotonic())
         self.rejected: Counter = Counter()
-        self.command_stamp: float | None = None  # sim time of the latest valid command
         self.command_wall = time.monotonic()
-        self.waiting_since: float | None = None
-        self.clock_sent = -math.inf  # wall time of the latest /clock
-        self.commander_since: float | None = None  # sim time the commander(s) appeared
-        self.first_pending = False  # the commander's first command has not come yet
-        self.silent = False  # a commander that sent nothing in sim.first_command_timeout
-        self.lock_timeouts = 0  # due commands the lock stopped waiting for
         self.wall_start = time.monotonic()
-        self.sim_start = 0.0
         self.last_markers = -math.inf
         self.last_diagnostics = -math.inf
         self.holding = False
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.create_subscription(JointState, "joint_commands", self._on_command, reliable)
+        self.create_subscription(Header, CONSUMED, self._on_consumed, reliable)
         self.pub_joints = self.create_publisher(JointState, "joint_states", reliable)
         self.pub_modules = self.create_publisher(ModuleStateArray, "module_states", reliable)
         self.pub_range = self.create_publisher(Range, "head_range", reliable)
@@ -125,9 +112,9 @@ class KinematicSim(Node):
         except ConfigError as exc:
             response.success, response.message = False, str(exc)
             return response
-        self.command_stamp = None
         self.holding = False
-        self.commander_since = None  # a new run: wait for the commander's first command again
+        self.lock.settings = LockSettings.from_params(self._values)
+        self.lock.restart()  # a new run: wait for the commander's first command again
         cfg = self.model.config
         response.success = True
         response.message = (
@@ -152,9 +139,11 @@ class KinematicSim(Node):
             )
             return
         self.holding = False
-        self.first_pending = self.silent = False
-        self.command_stamp = conversions.seconds(msg.header.stamp)
         self.command_wall = time.monotonic()
+        self.lock.command(conversions.seconds(msg.header.stamp))
+
+    def _on_consumed(self, msg: Header) -> None:
+        self.lock.consumed(msg.frame_id, conversions.seconds(msg.stamp))
 
     # stepping ----------------------------------------------------------------------
     def _stamp(self):
@@ -165,90 +154,52 @@ class KinematicSim(Node):
     def _realtime_tick(self) -> None:
         self._step()
 
+    @property
+    def clock_time(self) -> float:
+        return self.lock.time
+
+    @property
+    def steps(self) -> int:
+        return self.lock.steps
+
     def _fast_tick(self) -> None:
-        if not self._lock_released():
-            return
-        cap = self._values["sim.real_time_factor"]
-        if cap > 0:
-            wall = time.monotonic() - self.wall_start
-            if (self.clock_time + self.dt - self.sim_start) > cap * wall:
-                return
-        self._step()
-        self._publish_clock()
-
-    def _lock_released(self) -> bool:
-        """True when the commands for the current sim time are in (or none will come)."""
-        if self.count_publishers("joint_commands") == 0:
-            self.commander_since = None
-            # Before any commander appears, time waits for the graph (sim.wait_for_commands).
-            if self.steps == 0 and self._values["sim.wait_for_commands"]:
-                return self._wait(math.inf)
-            self.waiting_since = None
-            return True
-        period = 1.0 / self._values["gait.rate_hz"]
-        if self.commander_since is None:
-            self.commander_since = self.clock_time
-            self.first_pending = self._values["sim.wait_for_commands"]
-            self.silent = False
-            self.waiting_since = None
-        if self.first_pending:
-            # A commander answering /clock sends at once; one on a sim-time timer first
-            # fires one period after it appeared. Past that, nothing but its command moves time.
-            if self.clock_time < self.commander_since + period - 1e-9:
-                return self._wait(self._values["sim.lock_timeout"])
-            bound = self._values["sim.first_command_timeout"]
-            if self._wait(bound):
-                self.first_pending, self.silent = False, True
-                self.get_logger().warning(
-                    f"no joint_commands within {bound:g} s of a publisher "
-                    f"appearing (sim time {self.clock_time:.3f} s): stepping without waiting "
-                    "until the first command arrives"
-                )
-                return True
-            return False
-        if self.command_stamp is None or self.silent:
-            self.waiting_since = None
-            return True  # a commander that does not command: nothing to wait for
-        due = self.clock_time >= self.command_stamp + period - 0.5 * self.dt
-        fresh = self.command_stamp >= self.clock_time - 1e-9
-        if fresh or not due:
-            self.waiting_since = None
-            return True
-        if self._wait(self._values["sim.lock_timeout"]):
-            self.lock_timeouts += 1
-            self.get_logger().warning(
-                f"joint_commands for sim time {self.clock_time:.3f} s not in within "
-                f"sim.lock_timeout = {self._values['sim.lock_timeout']:g} s: stepping without "
-                "them (this run is not lockstep)",
-                throttle_duration_sec=5.0,
-            )
-            return True
-        return False
-
-    def _wait(self, bound: float) -> bool:
-        """Wait at this sim time for at most bound wall seconds; True once they are up."""
         now = time.monotonic()
-        if self.waiting_since is None:
-            self.waiting_since = now
-        if now - self.waiting_since >= bound:
-            self.waiting_since = None
-            return True
-        if now - self.clock_sent >= CLOCK_REPEAT:
+        verdict = self.lock.poll(
+            now, self.count_publishers("joint_commands"), self.count_publishers(CONSUMED)
+        )
+        if verdict.event is not None:
+            self._warn(verdict.event)
+        if verdict.step:
+            self._step()
+        if verdict.step or verdict.repeat_clock:
             self._publish_clock()
-        return False
+
+    def _warn(self, event: Event) -> None:
+        t, v = self.clock_time, self._values
+        text = {
+            Event.FIRST_COMMAND_TIMEOUT: f"no joint_commands within "
+            f"{v['sim.first_command_timeout']:g} s of a publisher appearing (sim time {t:.3f} s): "
+            "stepping without waiting until the first command arrives",
+            Event.LOCK_TIMEOUT: f"joint_commands for sim time {t:.3f} s not in within "
+            f"sim.lock_timeout = {v['sim.lock_timeout']:g} s: stepping without them "
+            "(this run is not lockstep)",
+            Event.CONSUMER_TIMEOUT: f"a {CONSUMED} consumer has not taken sim time {t:.3f} s "
+            f"within sim.consumer_timeout = {v['sim.consumer_timeout']:g} s: stepping on "
+            "(it may lose messages)",
+        }[event]
+        self.get_logger().warning(text, throttle_duration_sec=5.0)
+        # At once, not at the next period: whoever records the run sees the count.
+        self.pub_diag.publish(self._diagnostics(self._stamp(), self.model.snapshot))
 
     def _publish_clock(self) -> None:
         self.pub_clock.publish(conversions.clock_msg(self.clock_time))
-        self.clock_sent = time.monotonic()
+        self.lock.clock_sent(time.monotonic())
 
     def _step(self) -> None:
         timeout = self._values["sim.command_timeout"]
-        if timeout > 0 and not self.holding and self.command_stamp is not None:
-            age = (
-                self.clock_time - self.command_stamp
-                if self.fast
-                else time.monotonic() - self.command_wall
-            )
+        stamp = self.lock.command_stamp
+        if timeout > 0 and not self.holding and stamp is not None:
+            age = self.clock_time - stamp if self.fast else time.monotonic() - self.command_wall
             if age > timeout:
                 self.model.hold()
                 self.holding = True
@@ -257,8 +208,7 @@ class KinematicSim(Node):
                     throttle_duration_sec=5.0,
                 )
         self.model.step(self.dt)
-        self.steps += 1
-        self.clock_time += self.dt
+        self.lock.advance()  # realtime mode too: it counts the steps and their sim time
         self._publish_outputs(self._stamp())
 
     # output ------------------------------------------------------------------------
@@ -290,11 +240,11 @@ class KinematicSim(Node):
             "mode": "fast" if self.fast else "realtime",
             "sim_time": f"{self.clock_time:.3f}",
             "steps": self.steps,
-            "real_time_factor": f"{(self.clock_time - self.sim_start) / wall:.3f}"
-            if wall > 0
-            else "0",
+            "real_time_factor": f"{self.clock_time / wall:.3f}" if wall > 0 else "0",
             "rejected_commands": sum(self.rejected.values()),
-            "lock_timeouts": self.lock_timeouts,
+            "lock_timeouts": self.lock.counts[Event.LOCK_TIMEOUT],
+            "consumer_timeouts": self.lock.counts[Event.CONSUMER_TIMEOUT],
+            "first_command_timeouts": self.lock.counts[Event.FIRST_COMMAND_TIMEOUT],
             **{f"rejected_{kind}": count for kind, count in sorted(self.rejected.items())},
             "overloaded_actuators": int(snap.overload.sum()),
             "wall_contacts": int(snap.wall_contact.sum()),

@@ -46,6 +46,18 @@ SIM = (
         min=0.0,
         max=3600.0,
     ),
+    # Backpressure (docs/kinematic_sim.md "Step lock"): consumers that publish
+    # step_received set the pace; a consumer that does not report within this bound
+    # is stepped past, counted (diagnostics consumer_timeouts) and warned about.
+    ParamSpec(
+        "sim.consumer_timeout",
+        2.0,
+        "fast mode: wall time to wait for every registered consumer (a step_received "
+        "publisher, e.g. the recorder) to take the current step before stepping anyway",
+        "s",
+        min=0.0,
+        max=60.0,
+    ),
     ParamSpec("sim.start_x", 0.0, "x of the head's front at reset", "m", min=-100.0, max=100.0),
     ParamSpec(
         "sim.obstacle_x",

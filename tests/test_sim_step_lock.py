@@ -1,0 +1,172 @@
+"""snake_sim.step_lock: the fast-mode handshake, driven directly with wall times."""
+
+import pytest
+from snake_sim.step_lock import Event, LockSettings, StepLock
+
+DT = 0.01  # 100 Hz steps
+PERIOD = 0.02  # 50 Hz commands
+
+
+def lock(**overrides):
+    settings = dict(
+        dt=DT,
+        command_period=PERIOD,
+        lock_timeout=0.2,
+        first_command_timeout=10.0,
+        consumer_timeout=1.0,
+        wait_for_commands=True,
+    )
+    settings.update(overrides)
+    return StepLock(LockSettings(**settings), now=0.0)
+
+
+def step(lk, now, commanders=1, consumers=0):
+    v = lk.poll(now, commanders, consumers)
+    if v.step:
+        lk.advance()
+    return v
+
+
+def test_time_stands_still_until_a_commander_appears_and_repeats_its_clock():
+    lk = lock()
+    lk.clock_sent(0.0)
+    assert not lk.poll(0.01, 0, 0).step
+    v = lk.poll(100.0, 0, 0)  # no commander, ever: no bound
+    assert not v.step and v.repeat_clock
+    lk.clock_sent(100.0)
+    assert not lk.poll(100.01, 0, 0).repeat_clock  # 10 ms < the 50 ms repeat period
+
+
+def test_a_sim_time_commander_gets_one_period_then_its_first_command_is_awaited():
+    lk = lock()
+    # Within the period after it appeared, each step waits sim.lock_timeout for a
+    # commander that answers /clock at once, then steps: a sim-time timer fires later.
+    assert not step(lk, 0.0).step
+    assert step(lk, 0.2).step
+    assert not step(lk, 0.2).step
+    assert step(lk, 0.4).step
+    assert lk.time == pytest.approx(PERIOD)
+    assert not step(lk, 5.0).step  # now only its first command moves time
+    lk.command(PERIOD)
+    assert step(lk, 5.0).step
+
+
+def test_a_commander_that_answers_the_clock_is_not_waited_out():
+    lk = lock()
+    assert not step(lk, 0.0).step
+    lk.command(0.0)
+    assert step(lk, 0.001).step
+
+
+def test_a_first_command_that_came_before_the_commander_was_noticed_counts():
+    lk = lock()
+    lk.command(0.0)
+    assert step(lk, 0.0).step
+
+
+def test_a_due_command_is_awaited_and_a_fresh_one_releases():
+    lk = lock()
+    lk.command(0.0)
+    assert step(lk, 0.0).step  # t = 0.01: the next command is due at 0.02
+    assert step(lk, 0.0).step  # t = 0.02
+    assert not step(lk, 0.05).step
+    lk.command(lk.time)
+    assert step(lk, 0.06).step
+
+
+def test_a_command_that_does_not_come_is_stepped_past_after_lock_timeout_and_counted():
+    lk = lock()
+    lk.command(0.0)
+    step(lk, 0.0)
+    step(lk, 0.0)
+    assert not step(lk, 1.0).step
+    assert not step(lk, 1.19).step
+    v = step(lk, 1.25)
+    assert v.step and v.event is Event.LOCK_TIMEOUT
+    assert lk.counts[Event.LOCK_TIMEOUT] == 1
+
+
+def test_a_silent_commander_is_stepped_past_once_and_then_not_awaited():
+    lk = lock(first_command_timeout=0.5, lock_timeout=0.0)
+    step(lk, 0.0)
+    step(lk, 0.0)
+    assert lk.time == pytest.approx(PERIOD)
+    assert not step(lk, 0.0).step
+    v = step(lk, 0.5)
+    assert v.step and v.event is Event.FIRST_COMMAND_TIMEOUT
+    assert all(step(lk, 0.5).step for _ in range(10))
+
+
+def test_a_consumer_is_awaited_until_it_has_taken_the_current_step():
+    lk = lock()
+    lk.command(0.0)
+    assert not step(lk, 0.0, consumers=1).step  # registered, not ready yet
+    lk.consumed("/snake/recorder", 0.0)
+    assert step(lk, 0.0, consumers=1).step  # t = 0.01
+    assert not step(lk, 0.0, consumers=1).step  # the step at 0.01 is not taken yet
+    lk.consumed("/snake/recorder", 0.01)
+    assert step(lk, 0.0, consumers=1).step
+
+
+def test_the_slowest_of_several_consumers_sets_the_pace():
+    lk = lock(wait_for_commands=False)
+    lk.consumed("a", 0.0)
+    lk.consumed("b", 0.0)
+    assert step(lk, 0.0, commanders=0, consumers=2).step
+    lk.consumed("a", 0.01)
+    assert not step(lk, 0.0, commanders=0, consumers=2).step
+    lk.consumed("b", 0.01)
+    assert step(lk, 0.0, commanders=0, consumers=2).step
+
+
+def test_a_consumer_that_left_does_not_hold_time():
+    lk = lock(wait_for_commands=False)
+    lk.consumed("gone", 0.0)
+    lk.consumed("stays", 0.0)
+    step(lk, 0.0, commanders=0, consumers=2)
+    lk.consumed("stays", 0.01)
+    assert step(lk, 0.0, commanders=0, consumers=1).step  # "gone" unpublished
+
+
+def test_a_stalled_consumer_is_stepped_past_after_consumer_timeout_and_counted():
+    lk = lock(wait_for_commands=False, consumer_timeout=0.3)
+    lk.consumed("slow", 0.0)
+    step(lk, 0.0, commanders=0, consumers=1)
+    assert not step(lk, 1.0, commanders=0, consumers=1).step
+    v = step(lk, 1.3, commanders=0, consumers=1)
+    assert v.step and v.event is Event.CONSUMER_TIMEOUT
+    assert lk.counts[Event.CONSUMER_TIMEOUT] == 1
+    assert not step(lk, 1.3, commanders=0, consumers=1).step  # each step is awaited again
+
+
+def test_commands_and_consumers_are_both_needed():
+    lk = lock()
+    lk.command(0.0)
+    lk.consumed("rec", 0.0)
+    assert step(lk, 0.0, consumers=1).step  # t = 0.01
+    lk.consumed("rec", lk.time)
+    assert step(lk, 0.0, consumers=1).step  # t = 0.02
+    lk.consumed("rec", lk.time)
+    assert not step(lk, 0.05, consumers=1).step  # consumer done, the command is due
+    lk.command(lk.time)
+    assert step(lk, 0.05, consumers=1).step
+
+
+def test_the_real_time_factor_caps_the_pace():
+    lk = lock(wait_for_commands=False, real_time_factor=1.0)
+    assert not lk.poll(0.005, 0, 0).step  # 10 ms of sim time after 5 ms of wall time
+    assert lk.poll(0.01, 0, 0).step
+
+
+def test_restart_waits_for_the_commanders_first_command_again():
+    lk = lock()
+    lk.command(0.0)
+    for _ in range(3):
+        step(lk, 0.0)
+    lk.command(lk.time)
+    lk.restart()
+    assert lk.command_stamp is None
+    assert not step(lk, 0.0).step  # the period after a restart: lock_timeout per step
+    assert step(lk, 0.2).step
+    assert step(lk, 0.2).event is None  # ... not counted as a lock timeout
+    assert lk.counts[Event.LOCK_TIMEOUT] == 0
