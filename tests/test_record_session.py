@@ -5,7 +5,6 @@ import struct
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-
 from snake_record.session import RecordingSession, State, TopicRecord, stamp_ns
 
 
@@ -121,7 +120,6 @@ def test_state_machine_refuses_what_does_not_apply():
 
 def test_the_step_ack_is_the_oldest_latest_stamp_of_the_step_topics():
     s = session(steps=("/clock", "/js"), topics=("/clock", "/js", "/other"))
-    assert s.ready()
     s.receive("/clock", cdr(0, 10), info(1), 1)
     assert s.acknowledge() is None  # /js not taken yet
     s.receive("/js", cdr(0, 10), info(1), 1)
@@ -133,14 +131,6 @@ def test_the_step_ack_is_the_oldest_latest_stamp_of_the_step_topics():
     assert s.acknowledge() is None
     s.receive("/clock", cdr(0, 20), info(2), 1)
     assert s.acknowledge() == 20
-
-
-def test_not_ready_until_every_step_topic_is_subscribed():
-    s = RecordingSession(True, ("/clock", "/js"))
-    s.add("/clock", TopicRecord("rosgraph_msgs/msg/Clock"))
-    assert not s.ready()
-    s.add("/js", TopicRecord("sensor_msgs/msg/JointState"))
-    assert s.ready()
 
 
 @pytest.mark.parametrize("state", ["pause", "stopped"])

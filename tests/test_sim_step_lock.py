@@ -170,3 +170,23 @@ def test_restart_waits_for_the_commanders_first_command_again():
     assert step(lk, 0.2).step
     assert step(lk, 0.2).event is None  # ... not counted as a lock timeout
     assert lk.counts[Event.LOCK_TIMEOUT] == 0
+
+
+def test_outputs_are_repeated_only_while_a_consumer_has_not_reported_at_all():
+    lk = lock(wait_for_commands=False)
+    v = lk.poll(0.0, 0, 1)
+    assert not v.step and v.repeat_clock and v.repeat_outputs
+    lk.clock_sent(0.0)
+    lk.consumed("rec", 0.0)
+    assert step(lk, 0.01, commanders=0, consumers=1).step
+    v = lk.poll(0.1, 0, 1)  # waits for the step at 0.01 to be taken: /clock only
+    assert not v.step and v.repeat_clock and not v.repeat_outputs
+
+
+def test_time_starts_only_with_the_expected_consumers():
+    lk = lock(wait_for_commands=False, consumers=1)
+    assert not lk.poll(1000.0, 0, 0).step  # no bound: the graph is not complete
+    v = lk.poll(1000.0, 0, 1)
+    assert not v.step and v.repeat_outputs
+    lk.consumed("rec", 0.0)
+    assert lk.poll(1000.0, 0, 1).step

@@ -20,7 +20,7 @@ from pathlib import Path
 from snake_common.domains import NoFreeDomainError, claim_domain_id
 from snake_common.params import ParameterError, joint_names, parse_assignment, resolve
 
-from snake_analysis import analyses, experiments
+from snake_analysis import analyses, experiments, run_warnings
 from snake_analysis.processes import ProcessError
 from snake_analysis.recording import RecordingError
 from snake_analysis.results import write_summary
@@ -77,6 +77,7 @@ def experiment_parser() -> argparse.ArgumentParser:
     f.add_argument("--criterion", choices=("bic", "aic", "aicc"), default="bic")
     f.add_argument("--surfaces", type=_words, default=list(experiments.SURFACES),
                    help="rectilinear: surfaces to run")  # fmt: skip
+    run_warnings.add_arguments(p)
     return p
 
 
@@ -87,6 +88,7 @@ def analyze_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=None, help="default: the first bag's parent")
     p.add_argument("--threshold", type=float, default=None, help="stability threshold, m")
     p.add_argument("--criterion", choices=("bic", "aic", "aicc"), default="bic")
+    run_warnings.add_arguments(p)
     return p
 
 
@@ -299,7 +301,13 @@ def _analyse(kind: str, bags, out: Path, args, failed=()) -> dict:
         kw["threshold_m"] = args.threshold
     if kind == "friction":
         kw["criterion"] = args.criterion
+    try:
+        warnings = run_warnings.gate(bags, failed, args.allow_loss)
+    except run_warnings.LossRefused as exc:
+        write_summary(out, {"experiment": kind, "analysed": False, "warnings": exc.warnings})
+        raise
     summary = analyses.analyse(kind, _load(kind, bags), out, **kw)
+    summary["warnings"] = warnings
     write_summary(out, summary)
     return summary
 
@@ -356,16 +364,20 @@ def experiment_main(argv: Sequence[str] | None = None) -> int:
         how = "terminated" if isinstance(exc, Terminated) else "interrupted"
         return _fail(prog, f"{how}; nodes stopped, bags so far kept in {out}",
                      EXIT_INTERRUPTED)  # fmt: skip
+    except run_warnings.LossRefused as exc:
+        run_warnings.report(prog, exc.warnings, False, sys.stderr)
+        return _fail(prog, exc)
     except (ProcessError, NoFreeDomainError, RecordingError, OSError, ValueError) as exc:
         return _fail(prog, exc)
     print(f"{prog}: {args.kind}: summary {out / 'summary.json'}", file=sys.stderr)
     for name in summary.get("figures", []):
         print(f"{prog}: figure {out / name}", file=sys.stderr)
+    strict = run_warnings.report(prog, summary["warnings"], args.strict, sys.stderr)
     if failed:
         first = failed[0]
         return _fail(prog, f"{len(failed)} of {len(runs)} conditions failed (errors in "
                      f"summary.json), first {first['bag']}: {first['error']}")  # fmt: skip
-    return EXIT_OK
+    return EXIT_FAIL if strict else EXIT_OK
 
 
 def analyze_main(argv: Sequence[str] | None = None) -> int:
@@ -378,15 +390,19 @@ def analyze_main(argv: Sequence[str] | None = None) -> int:
         for b in args.bags:
             if not b.exists():
                 raise RecordingError(f"no bag at {b}")
-        _analyse(args.kind, args.bags, out, args)
+        summary = _analyse(args.kind, args.bags, out, args)
     except UsageError as exc:
         return _fail(prog, exc, EXIT_USAGE)
     except KeyboardInterrupt:
         return _fail(prog, "interrupted", EXIT_INTERRUPTED)
+    except run_warnings.LossRefused as exc:
+        run_warnings.report(prog, exc.warnings, False, sys.stderr)
+        return _fail(prog, exc)
     except (RecordingError, OSError, ValueError) as exc:
         return _fail(prog, exc)
     print(f"{prog}: {args.kind}: summary {out / 'summary.json'}", file=sys.stderr)
-    return EXIT_OK
+    strict = run_warnings.report(prog, summary["warnings"], args.strict, sys.stderr)
+    return EXIT_FAIL if strict else EXIT_OK
 
 
 def experiment_entry() -> None:

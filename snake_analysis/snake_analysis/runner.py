@@ -31,8 +31,13 @@ RECORDED = ("joint_commands", "joint_states", "module_states", "head_range", "ga
 # The topics the analyses need; the gait starts once the recorder has them all.
 REQUIRED = ("joint_commands", "joint_states", "module_states", "head_range", "gait_state",
             "body_state", "/clock")  # fmt: skip
+# kinematic_sim's topics stamped once per step: the recorder acknowledges them on
+# step_received and the fast-mode sim steps no further (docs/recorder.md, backpressure).
+STEP_TOPICS = ("joint_states", "module_states", "head_range", "body_state", "/clock")
 # Node-specific parameters (names from the packages' docs).
-SIM_FAST = {"sim.mode": "fast"}  # the sim owns /clock and steps in lockstep with commands
+# The sim owns /clock and steps in lockstep with the commands and with the recorder
+# (its one consumer: time starts once it is there).
+SIM_FAST = {"sim.mode": "fast", "sim.consumers": 1}
 STARTUP_TIMEOUT_S = 60.0
 
 
@@ -113,6 +118,7 @@ def run_graph(
         **common,
         "recorder.output": str(bag),
         "recorder.topics": list(RECORDED),
+        "recorder.step_topics": list(STEP_TOPICS),
     }
     procs: dict[str, NodeProcess] = {}
     client = None

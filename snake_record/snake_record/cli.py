@@ -1,6 +1,6 @@
 """snake-bag: command-line tools for the bags snake_record writes.
 
-    snake-bag info BAG        summary of a bag (files, time span, topics, counts, QoS)
+    snake-bag info BAG        summary of a bag (files, time span, topics, counts, QoS, losses)
     snake-bag recover BAG     make a bag readable after a crash, regenerate metadata.yaml
     snake-bag check BAG       read every message of every file; exit 1 if any is unreadable
 
@@ -13,6 +13,7 @@ import argparse
 import sys
 
 from snake_record.bag import bag_files, bag_metadata, read_messages
+from snake_record.bag_status import DIAGNOSTICS, last_statuses, recorder_losses
 from snake_record.errors import BagError
 from snake_record.recover import recover
 
@@ -34,6 +35,18 @@ def cmd_info(args) -> None:
         qos = t.offered_qos_profiles[0] if t.offered_qos_profiles else None
         policy = f"{qos.reliability}/{qos.durability}" if qos else "-"
         print(f"  {t.name}  [{t.type}]  {t.message_count} msgs  {policy}")
+    if any(t.name == DIAGNOSTICS for t in meta.topics):
+        _print_losses(args.bag)
+
+
+def _print_losses(bag) -> None:
+    """The recorder's own count of lost messages, from its last status in the bag."""
+    losses = recorder_losses(last_statuses(bag))
+    if not losses:
+        print("Lost:         unknown (no recorder status in the bag's /diagnostics)")
+    for r in losses:
+        detail = ", ".join(f"{t} {n}" for t, n in sorted(r.per_topic.items()))
+        print(f"Lost:         {r.total} message(s)" + (f" ({detail})" if detail else ""))
 
 
 def cmd_recover(args) -> None:

@@ -167,7 +167,6 @@ class RecorderNode(Node):
         self._subs: dict[str, object] = {}
         self._skipped: set[str] = set()
         self._step_pub = None
-        self._announced = False
         if step_topics:
             # Transient local: a simulator that starts after us still hears where we are.
             latched = QoSProfile(
@@ -271,7 +270,6 @@ class RecorderNode(Node):
             if not publishers:
                 continue  # only subscribers so far: nothing to adapt the QoS to
             self._subscribe(topic, types[0], publishers)
-        self._announce()
 
     def _subscribe(self, topic: str, type_name: str, publishers) -> None:
         try:
@@ -364,16 +362,6 @@ class RecorderNode(Node):
         msg.stamp.sec, msg.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
         self._step_pub.publish(msg)
 
-    def _announce(self) -> None:
-        """Once subscribed to every step topic, say so: the simulator may start stepping."""
-        if self._announced or self._step_pub is None or not self.session.ready():
-            return
-        if any(self._subs[t].get_publisher_count() == 0 for t in self.session.step_topics):
-            return  # subscribed, but not matched yet: the first messages could miss us
-        self._announced = True
-        self._publish_step(0)
-        self.log().info(f"subscribed to every step topic: pacing the simulator on {STEP_RECEIVED}")
-
     def _on_lost(self, topic: str, event) -> None:
         self.session.lost_event(topic, int(event.total_count_change))
         self.log().warning(f"{event.total_count_change} message(s) lost on {topic}")
@@ -411,19 +399,16 @@ class RecorderNode(Node):
         self._diagnostics.publish(self._status())
 
     def _write_final_status(self) -> None:
-        """The final counts (losses included) into the bag itself, on /diagnostics."""
+        """The final counts (losses included) into the bag, when it records /diagnostics."""
+        writer = self.writer
         if self.session.state not in (State.RECORDING, State.PAUSED):
             return
-        writer = self.writer
+        if not writer.has_topic(DIAGNOSTICS):
+            return
+        now = self.get_clock().now().nanoseconds or time.time_ns()
         try:
-            if not writer.has_topic(DIAGNOSTICS):
-                definition = self.definitions.get("diagnostic_msgs/msg/DiagnosticArray")
-                writer.add_topic(
-                    DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", definition, [], ""
-                )
-            now = self.get_clock().now().nanoseconds or time.time_ns()
             writer.write(DIAGNOSTICS, serialize_message(self._status()), now, now)
-        except (BagError, OSError) as exc:
+        except BagWriteError as exc:
             self.log().warning(f"could not store the final status in the bag: {exc}")
 
     # -- services ----------------------------------------------------------------------------

@@ -168,10 +168,6 @@ class RecordingSession:
         self._acked = acked
         return acked
 
-    def ready(self) -> bool:
-        """Subscribed to every step topic: a simulator may start stepping for us."""
-        return all(t in self.topics for t in self.step_topics)
-
     # state machine ------------------------------------------------------------------
     def started(self, paused: bool = False) -> None:
         self.state = State.PAUSED if paused else State.RECORDING

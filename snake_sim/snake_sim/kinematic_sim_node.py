@@ -9,9 +9,10 @@ fast mode (sim.mode fast, or auto with use_sim_time): the node owns /clock.
   decides (the commander's command for the current sim time is in, every consumer
   that publishes step_received has taken the current step, the pace cap), this
   node only feeds it what it sees of the graph and publishes what it says.
-  While the lock waits it repeats /clock = t every CLOCK_REPEAT, so a tick lost
+  While the lock waits it repeats /clock = t every clock_repeat, so a tick lost
   on the way (best-effort /clock subscriptions, a subscriber matched late) costs a
-  repeat, not the command. Identical inputs give identical runs, from the first step.
+  repeat, not the command; while a consumer has not reported at all (it subscribed
+  after this step's outputs went out) it repeats the outputs too. Identical inputs give identical runs, from the first step.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from collections import Counter
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState, Range
 from snake_common.node_main import run_node
@@ -80,7 +81,13 @@ class KinematicSim(Node):
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.create_subscription(JointState, "joint_commands", self._on_command, reliable)
-        self.create_subscription(Header, CONSUMED, self._on_consumed, reliable)
+        # Transient local: the latest report of a consumer that started before us.
+        latched = QoSProfile(
+            depth=1,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        )
+        self.create_subscription(Header, CONSUMED, self._on_consumed, latched)
         self.pub_joints = self.create_publisher(JointState, "joint_states", reliable)
         self.pub_modules = self.create_publisher(ModuleStateArray, "module_states", reliable)
         self.pub_range = self.create_publisher(Range, "head_range", reliable)
@@ -171,6 +178,8 @@ class KinematicSim(Node):
             self._warn(verdict.event)
         if verdict.step:
             self._step()
+        elif verdict.repeat_outputs:
+            self._publish_outputs(self._stamp())
         if verdict.step or verdict.repeat_clock:
             self._publish_clock()
 

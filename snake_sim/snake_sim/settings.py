@@ -58,6 +58,15 @@ SIM = (
         min=0.0,
         max=60.0,
     ),
+    ParamSpec(
+        "sim.consumers",
+        0,
+        "fast mode: sim time starts only once this many consumers publish step_received "
+        "and have reported (the experiment runner: 1, its recorder)",
+        min=0,
+        max=100,
+        integer=True,
+    ),
     ParamSpec("sim.start_x", 0.0, "x of the head's front at reset", "m", min=-100.0, max=100.0),
     ParamSpec(
         "sim.obstacle_x",

@@ -12,7 +12,7 @@ the /clock the graph waits at, and what to warn about. Sim time moves when
 - the consumers are done: every consumer that registered (a publisher of
   step_received) has reported taking the messages of the current sim time's
   step, at most sim.consumer_timeout of wall time per step (its first report:
-  sim.first_command_timeout);
+  sim.first_command_timeout); at the start, sim.consumers of them must exist;
 - the pace is under the cap sim.real_time_factor, if one is set.
 """
 
@@ -41,6 +41,7 @@ class LockSettings:
     first_command_timeout: float  # s of wall time for a new commander's or consumer's first
     consumer_timeout: float  # s of wall time for the consumers to take a step
     wait_for_commands: bool = True
+    consumers: int = 0  # consumers to wait for before the first step
     real_time_factor: float = 0.0  # cap on sim time per wall time; 0 = none
     clock_repeat: float = 0.05  # s of wall time between repeats of the /clock waited at
 
@@ -54,6 +55,7 @@ class LockSettings:
             first_command_timeout=values["sim.first_command_timeout"],
             consumer_timeout=values["sim.consumer_timeout"],
             wait_for_commands=values["sim.wait_for_commands"],
+            consumers=values["sim.consumers"],
             real_time_factor=values["sim.real_time_factor"],
         )
 
@@ -62,6 +64,9 @@ class LockSettings:
 class Verdict:
     step: bool = False  # advance sim time by one step now
     repeat_clock: bool = False  # publish /clock at the current time again
+    # ... and the step's outputs: a consumer has not reported at all yet, so it may have
+    # subscribed after they went out (it reports once it has one of each).
+    repeat_outputs: bool = False
     event: Event | None = None  # a wait that expired in this poll
 
 
@@ -100,6 +105,7 @@ class StepLock:
         self._commands = _Wait()
         self._consumers = _Wait()
         self._clock_sent = -math.inf
+        self._unready = False  # the last poll waited for a consumer's first report
         self._wall_start = now
 
     # inputs ---------------------------------------------------------------------------
@@ -132,6 +138,7 @@ class StepLock:
     # the decision ---------------------------------------------------------------------
     def poll(self, now: float, commanders: int, consumers: int) -> Verdict:
         """Whether to step at wall time `now`, given the graph's commanders and consumers."""
+        self._unready = False
         ready, event = self._commands_ready(now, commanders)
         if ready:
             ready, consumer_event = self._consumers_ready(now, consumers)
@@ -140,7 +147,9 @@ class StepLock:
             self.counts[event] += 1
         if not ready:
             repeat = now - self._clock_sent >= self.settings.clock_repeat
-            return Verdict(repeat_clock=repeat, event=event)
+            return Verdict(
+                repeat_clock=repeat, repeat_outputs=repeat and self._unready, event=event
+            )
         cap = self.settings.real_time_factor
         if cap > 0 and self.time + self.settings.dt > cap * (now - self._wall_start):
             return Verdict(event=event)
@@ -187,12 +196,16 @@ class StepLock:
 
     def _consumers_ready(self, now: float, consumers: int) -> tuple[bool, Event | None]:
         wait = self._consumers
+        if self.steps == 0 and consumers < self.settings.consumers:
+            wait.expired(now, math.inf)  # time starts with its expected consumers, unbounded
+            return False, None
         if consumers <= 0:
             wait.clear()
             return True, None
         # A consumer that left keeps its last (old) report: count the freshest ones.
         latest = sorted(self.acks.values(), reverse=True)[:consumers]
         if len(latest) < consumers:
+            self._unready = True
             bound = self.settings.first_command_timeout  # a consumer still getting ready
         elif self.steps == 0 or latest[-1] >= self.time - EPS:
             wait.clear()  # every consumer is ready, or has taken the current step
