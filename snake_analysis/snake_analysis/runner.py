@@ -37,7 +37,8 @@ STEP_TOPICS = ("joint_states", "module_states", "head_range", "body_state", "/cl
 # Node-specific parameters (names from the packages' docs).
 # The sim owns /clock and steps in lockstep with the commands and with the recorder
 # (its one consumer: time starts once it is there).
-SIM_FAST = {"sim.mode": "fast", "sim.consumers": 1}
+SIM_FAST = {"sim.mode": "fast"}
+SIM_DEFAULTS = {"sim.consumers": 1}  # a --param may name more (a test's own probe)
 STARTUP_TIMEOUT_S = 60.0
 
 
@@ -132,7 +133,7 @@ def run_graph(
         )
         procs["kinematic_sim"] = NodeProcess(
             "kinematic_sim",
-            ros_arguments({**common, **SIM_FAST}, namespace=NAMESPACE),
+            ros_arguments({**SIM_DEFAULTS, **common, **SIM_FAST}, namespace=NAMESPACE),
             env,
             logs / "kinematic_sim.log",
         )

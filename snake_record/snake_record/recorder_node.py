@@ -122,6 +122,7 @@ ARRAYS = {
     "publishes step_received and a fast-mode kinematic_sim waits for it",
 }
 STEP_RECEIVED = "step_received"  # docs/design.md "Extensions"
+DRAIN_S = 2.0  # s: at most this long to take what is still queued when stopping
 DIAGNOSTICS = "/diagnostics"
 
 
@@ -160,13 +161,16 @@ class RecorderNode(Node):
         # Receive time is the middleware's stamp, unless the graph runs on /clock.
         self._sim_time = bool(self.get_parameter("use_sim_time").value)
         step_topics = tuple(self.resolve_topic_name(t) for t in self.params["recorder.step_topics"])
-        self.session = RecordingSession(self._sim_time, step_topics)
+        self.session = RecordingSession(
+            self._sim_time, step_topics, required=self.selection.topics if step_topics else ()
+        )
         self.output = Path(self.params["recorder.output"] or default_bag_name()).absolute()
         self.bags: list[Path] = []
         self.writer: BagWriter | None = None
         self._subs: dict[str, object] = {}
         self._skipped: set[str] = set()
         self._step_pub = None
+        self._taken = 0  # messages taken, all topics
         if step_topics:
             # Transient local: a simulator that starts after us still hears where we are.
             latched = QoSProfile(
@@ -250,15 +254,31 @@ class RecorderNode(Node):
             self.log().error(f"recording stopped: {exc}; files closed earlier are intact")
 
     def finish(self) -> int:
-        """Close the bag; 1 when recording had failed, else 0."""
+        """Take what is queued, close the bag; 1 when recording had failed, else 0."""
+        self._drain()
         self._close_bag()
         return 1 if self.session.state is State.FAILED else 0
+
+    def _drain(self) -> None:
+        """Messages already on their way when we are stopped (a publisher's last ones) go in."""
+        executor = self.executor
+        if executor is None or not self.context.ok():
+            return
+        deadline = time.monotonic() + DRAIN_S
+        idle = 0
+        while idle < 2 and time.monotonic() < deadline:  # two quiet waits: a timer ran once
+            before = self._taken
+            executor.spin_once(timeout_sec=0.05)
+            idle = idle + 1 if self._taken == before else 0
 
     # -- topics ------------------------------------------------------------------------------
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
             if topic in self._subs:
                 self._check_publishers(topic)
+                record = self.session.topics[topic]
+                if not record.matched:
+                    record.matched = self._subs[topic].get_publisher_count() > 0
                 continue
             if topic in self._skipped or not self.selection.wants(topic):
                 continue
@@ -336,6 +356,7 @@ class RecorderNode(Node):
             self._fail(exc)
 
     def _on_message(self, topic: str, data: bytes, info: dict) -> None:
+        self._taken += 1
         session = self.session
         now = self.get_clock().now().nanoseconds if self._sim_time else time.time_ns()
         writes = session.receive(topic, data, info, now)

@@ -56,6 +56,7 @@ class TopicRecord:
     lost_events: int = 0  # the middleware's message_lost events
     write_lost: int = 0  # taken, but the bag could not store it
     latest_stamp: int | None = None  # ns, step topics only
+    matched: bool = False  # the subscription has met a publisher
 
     @property
     def lost(self) -> int:
@@ -78,9 +79,13 @@ class RecordingSession:
         sim_time: bool,
         step_topics: tuple[str, ...] = (),
         max_before_clock: int = MAX_BEFORE_CLOCK,
+        required: tuple[str, ...] = (),
     ):
         self.sim_time = sim_time  # log time is sim time: wait for /clock before writing
         self.step_topics = tuple(step_topics)
+        # Topics named explicitly: no step is acknowledged before each has a publisher
+        # matched, so a simulator starts its time only when all of them are recorded.
+        self.required = tuple(required)
         self.max_before_clock = max_before_clock
         self.state = State.STOPPED
         self.failure = ""
@@ -88,6 +93,7 @@ class RecordingSession:
         self.not_recorded = 0  # received while paused or stopped: on purpose, not lost
         self.before_clock: list[Write] = []
         self._acked: int | None = None
+        self._complete = not self.required  # every required topic has met its publisher
 
     # topics ---------------------------------------------------------------------------
     def add(self, topic: str, record: TopicRecord) -> TopicRecord:
@@ -156,6 +162,15 @@ class RecordingSession:
         """
         if not self.step_topics:
             return None
+        if not self._complete:
+            if not all(t in self.topics and self.topics[t].matched for t in self.required):
+                return None
+            # Every named topic is met now: count only what came from here on, so the
+            # first acknowledgement covers messages that every subscription could see.
+            self._complete = True
+            for topic in self.step_topics:
+                if topic in self.topics:
+                    self.topics[topic].latest_stamp = None
         stamps = []
         for topic in self.step_topics:
             record = self.topics.get(topic)

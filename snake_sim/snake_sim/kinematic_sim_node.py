@@ -81,9 +81,10 @@ class KinematicSim(Node):
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.create_subscription(JointState, "joint_commands", self._on_command, reliable)
-        # Transient local: the latest report of a consumer that started before us.
+        # Transient local: the latest report of a consumer that started before us. Deep
+        # enough that the reports of several consumers arriving together all count.
         latched = QoSProfile(
-            depth=1,
+            depth=100,
             reliability=ReliabilityPolicy.RELIABLE,
             durability=DurabilityPolicy.TRANSIENT_LOCAL,
         )
@@ -179,7 +180,7 @@ class KinematicSim(Node):
         if verdict.step:
             self._step()
         elif verdict.repeat_outputs:
-            self._publish_outputs(self._stamp())
+            self._publish_outputs(self._stamp(), repeat=True)
         if verdict.step or verdict.repeat_clock:
             self._publish_clock()
 
@@ -221,7 +222,8 @@ class KinematicSim(Node):
         self._publish_outputs(self._stamp())
 
     # output ------------------------------------------------------------------------
-    def _publish_outputs(self, stamp) -> None:
+    def _publish_outputs(self, stamp, repeat: bool = False) -> None:
+        """This step's messages; repeat: all of them again, for a consumer that is new."""
         snap = self.model.snapshot
         cfg = self.model.config
         self.pub_joints.publish(conversions.joint_state_msg(snap, stamp))
@@ -229,10 +231,10 @@ class KinematicSim(Node):
         self.pub_range.publish(conversions.range_msg(self.model.range_reading(), cfg, stamp))
         self.pub_body.publish(conversions.body_state_msg(snap, stamp))
         t = self.clock_time
-        if t - self.last_markers >= MARKER_PERIOD - 1e-9:
+        if repeat or t - self.last_markers >= MARKER_PERIOD - 1e-9:
             self.last_markers = t
             self.pub_markers.publish(conversions.markers_msg(snap, cfg, stamp))
-        if t - self.last_diagnostics >= DIAGNOSTIC_PERIOD - 1e-9:
+        if repeat or t - self.last_diagnostics >= DIAGNOSTIC_PERIOD - 1e-9:
             self.last_diagnostics = t
             self.pub_diag.publish(self._diagnostics(stamp, snap))
 

@@ -1,0 +1,186 @@
+"""Every experiment kind at full fast-mode pace: the bag holds every message each publisher sent.
+
+An independent raw subscriber (this test's probe) sees what each publisher sent, by its
+sequence numbers (the publication_sequence_number of the message info, as
+snake_record.loss counts them). It registers as a second consumer of the sim
+(step_received, sim.consumers 2), so it is paced like the recorder and cannot lose
+messages itself. The bag must hold exactly the probe's messages of each publisher, from
+its first message on; only the startup repeats at sim time 0 (sent before the recorder
+had met every publisher) may be missing before that. /diagnostics has several
+publishers: they are told apart by their status name.
+"""
+
+import json
+import subprocess
+import threading
+
+import pytest
+from harness import wait_until
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from snake_analysis.conversions import message_class
+from snake_record.bag import iter_messages
+from snake_record.session import RecordingSession, State, TopicRecord
+from std_msgs.msg import Header
+
+pytestmark = pytest.mark.integration
+
+NS = "/snake"
+TOPICS = {
+    f"{NS}/joint_commands": "sensor_msgs/msg/JointState",
+    f"{NS}/joint_states": "sensor_msgs/msg/JointState",
+    f"{NS}/module_states": "snake_msgs/msg/ModuleStateArray",
+    f"{NS}/head_range": "sensor_msgs/msg/Range",
+    f"{NS}/gait_state": "snake_msgs/msg/GaitState",
+    f"{NS}/body_state": "snake_msgs/msg/BodyState",
+    f"{NS}/markers": "visualization_msgs/msg/MarkerArray",
+    "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+    "/clock": "rosgraph_msgs/msg/Clock",
+}
+STEP_TOPICS = (*(f"{NS}/{t}" for t in ("joint_states", "module_states", "head_range",
+                                       "body_state")), "/clock")  # fmt: skip
+RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def key(topic: str, data: bytes) -> str:
+    """Which publisher: the topic, and for /diagnostics the status name."""
+    if topic != "/diagnostics":
+        return topic
+    msg = deserialize_message(data, message_class(TOPICS[topic]))
+    return f"{topic} {msg.status[0].name}"
+
+
+def stamp(topic: str, data: bytes) -> float:
+    msg = deserialize_message(data, message_class(TOPICS[topic]))
+    t = msg.clock if topic == "/clock" else (msg.markers[0] if topic.endswith("markers")
+                                             else msg).header.stamp  # fmt: skip
+    return t.sec + 1e-9 * t.nanosec
+
+
+class Probe:
+    """Raw subscriptions on every recorded topic, paced as a step_received consumer."""
+
+    def __init__(self, graph):
+        self.seen: dict[str, list[tuple[int, str, bytes]]] = {t: [] for t in TOPICS}
+        self.lock = threading.Lock()
+        self.session = RecordingSession(False, STEP_TOPICS)
+        for topic in TOPICS:
+            ones = 0 if topic == "/diagnostics" else 1
+            self.session.add(topic, TopicRecord(TOPICS[topic], publishers=ones))
+        self.session.state = State.PAUSED  # it keeps nothing itself, it only counts
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)  # fmt: skip
+        self.ack = graph.publisher(Header, f"{NS}/step_received", latched)
+        for topic, type_name in TOPICS.items():
+            graph.subscription(message_class(type_name), topic,
+                               lambda data, info, t=topic: self._on(t, data, info),
+                               RELIABLE, raw=True)  # fmt: skip
+
+    def _on(self, topic, data, info):
+        with self.lock:
+            self.seen[topic].append((info["publication_sequence_number"], topic, data))
+            self.session.receive(topic, data, info, 0)
+            acked = self.session.acknowledge() if topic in STEP_TOPICS else None
+        if acked is not None:
+            msg = Header(frame_id="/test_probe")
+            msg.stamp.sec, msg.stamp.nanosec = divmod(acked, 1_000_000_000)
+            self.ack.publish(msg)
+
+    def by_publisher(self) -> dict[str, list[tuple[int, str, bytes]]]:
+        out: dict[str, list] = {}
+        with self.lock:
+            for items in self.seen.values():
+                for seq, t, data in items:
+                    out.setdefault(key(t, data), []).append((seq, t, data))
+        return out
+
+
+def bag_messages(bag) -> dict[str, list[tuple[int, str, bytes]]]:
+    out: dict[str, list] = {}
+    for _schema, channel, message in iter_messages(bag):
+        if message.sequence == 0:
+            continue  # the recorder's final status, written into the bag, not published
+        data = bytes(message.data)
+        out.setdefault(key(channel.topic, data), []).append((message.sequence, channel.topic, data))
+    return out
+
+
+def assert_same_run(who: str, a: list, b: list, a_name: str) -> list[int]:
+    """a starts earlier (or with) b: what a has before b's first is startup at sim time 0."""
+    first = b[0][0]
+    early = [(t, d) for s, t, d in a if s < first]
+    assert all(stamp(t, d) == 0.0 for t, d in early), (
+        f"{who}: {a_name} has messages of the run before sequence {first}"
+    )
+    return [s for s, _, _ in a if s >= first]
+
+
+def assert_complete(probe: Probe, bag) -> None:
+    recorded = bag_messages(bag)
+    # The probe is stopped only now: wait until it has the last messages the bag has.
+    wait_until(
+        lambda: all(
+            probe.by_publisher().get(who, [(0,)])[-1][0] >= items[-1][0]
+            for who, items in recorded.items()
+        ),
+        30,
+        "the probe to take the last messages",
+    )
+    sent = probe.by_publisher()
+    assert probe.session.lost() == {t: 0 for t in sorted(TOPICS)}, "the probe itself lost some"
+    checked = 0
+    for who, items in sent.items():
+        if who.startswith("/diagnostics") and who.endswith("recorder: bag"):
+            continue  # the recorder's own status: it records itself, not a publisher's loss
+        seqs = [s for s, _, _ in items]
+        assert seqs == list(range(seqs[0], seqs[0] + len(seqs))), f"{who}: probe saw a gap"
+        got = recorded.get(who, [])
+        assert got, f"{who}: nothing recorded of {len(seqs)} sent"
+        # Whichever subscriber met the publisher first saw a few more startup repeats.
+        if got[0][0] > items[0][0]:
+            assert assert_same_run(who, items, got, "the probe") == [s for s, _, _ in got], who
+        else:
+            assert assert_same_run(who, got, items, "the bag") == seqs, who
+        checked += len(got)
+    assert checked > 0
+
+
+@pytest.mark.parametrize(
+    ("kind", "args"),
+    [
+        ("locomotion", ["--cycles", "1"]),
+        ("friction", ["--speeds", "6"]),
+        ("rectilinear", ["--cycles", "1", "--surfaces", "dry"]),
+        (
+            "stability",
+            ["--curves", "cycloid", "--slopes", "0", "--pipes", "circular", "--voltages", "8"],
+        ),
+    ],
+)
+def test_every_message_sent_is_in_the_bag(graph, tmp_path, kind, args):
+    probe = Probe(graph)
+    out = tmp_path / "out"
+    res = subprocess.run(
+        [
+            "snake-experiment",
+            kind,
+            "--out",
+            str(out),
+            "--jobs",
+            "1",
+            "--param",
+            "sim.consumers:=2",
+            *args,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert res.returncode == 0, res.stderr[-3000:]
+    summary = json.loads((out / "summary.json").read_text())
+    # A late command (a lock timeout, on a loaded machine) breaks lockstep but loses nothing.
+    kinds = {w["kind"] for w in summary["warnings"]}
+    assert not kinds & {"lost_messages", "consumer_timeouts"}, summary["warnings"]
+    bags = [p.parent for p in out.glob("*/metadata.yaml")]
+    assert len(bags) == 1
+    assert_complete(probe, bags[0])
