@@ -4,6 +4,12 @@
 - recorder: the highest publish rate at which a recorder process keeps every message (zero
   loss), for JointState-sized and 100 kB messages, as a ratio to the raw mcap Writer's rate.
 - player: how far message arrival departs from the bag's schedule.
+- pace: sim seconds per wall second of the experiment graph (kinematic_sim fast mode,
+  gait_planner, recorder with the runner's topics and step topics, the sim paced by the
+  recorder's step_received), with the messages it lost (0 by construction), beside
+  kinematic_sim alone (fast, no commander, no consumer) and step-locked to gait_planner
+  without a recorder, in the same run; and the recorder's intake in that graph against its
+  zero-loss rate measured above.
 """
 
 from __future__ import annotations
@@ -233,7 +239,52 @@ def player_timing(graph: Graph, tmp: Path) -> tuple[float, float]:
     return float(np.median(errors)), float(np.percentile(errors, 99))
 
 
+PACE_WINDOW_S = 6.0
+
+
+def paced_graph(tmp: Path) -> tuple[float, float, int, int]:
+    """(sim s per wall s, messages recorded per wall s, messages lost, messages recorded)
+    of the experiment graph over PACE_WINDOW_S in steady state."""
+    from harness import Graph as Harness
+    from harness import wait_until
+    from rosgraph_msgs.msg import Clock
+    from snake_analysis.runner import NAMESPACE, RECORDED, SIM_DEFAULTS, SIM_FAST, STEP_TOPICS
+    from snake_record.bag_status import last_statuses, recorder_losses
+
+    bag = tmp / "paced"
+    graph = Harness(node_name="bench_pace_probe")
+    try:
+        common = {"use_sim_time": True}
+        graph.start("recorder", namespace=NAMESPACE, params={
+            **common, "recorder.output": str(bag), "recorder.topics": list(RECORDED),
+            "recorder.step_topics": list(STEP_TOPICS)})  # fmt: skip
+        graph.start("kinematic_sim", namespace=NAMESPACE,
+                    params={**SIM_DEFAULTS, **common, **SIM_FAST})  # fmt: skip
+        graph.start("gait_planner", namespace=NAMESPACE, params=common)
+        clock = graph.subscribe("/clock", Clock)
+        wait_until(lambda: len(clock) > 100, 60, "the paced sim clock to run")
+        t0, w0 = clock[-1].clock, time.monotonic()
+        time.sleep(PACE_WINDOW_S)
+        t1, w1 = clock[-1].clock, time.monotonic()
+    finally:
+        problems = graph.stop_all()
+        graph.shutdown()
+        if problems:
+            raise RuntimeError("; ".join(problems))
+    sim = (t1.sec - t0.sec) + 1e-9 * (t1.nanosec - t0.nanosec)
+    start, end = t0.sec * 10**9 + t0.nanosec, t1.sec * 10**9 + t1.nanosec
+    total = in_window = 0
+    for m in read_messages(bag):
+        total += 1
+        in_window += start <= m.log_time_ns <= end
+    lost = sum(r.total for r in recorder_losses(last_statuses(bag)))
+    shutil.rmtree(bag, ignore_errors=True)
+    return sim / (w1 - w0), in_window / (w1 - w0), lost, total
+
+
 def run() -> list[dict]:
+    from bench_sim import node_rtf
+
     rows = []
     tmp = Path(tempfile.mkdtemp(prefix="bench_record-"))
     try:
@@ -268,6 +319,9 @@ def run() -> list[dict]:
             median, p99 = player_timing(graph, tmp)
         finally:
             graph.close()
+        alone = node_rtf(with_planner=False)
+        locked = node_rtf(with_planner=True)
+        pace, intake, lost, recorded = paced_graph(tmp)
         ref_rec = "raw mcap Writer (zstd) rate, same payload, same run; rates tried: "
         rows += [
             {"benchmark": "record.recorder", "metric": "zero-loss rate, JointState",
@@ -281,6 +335,20 @@ def run() -> list[dict]:
              "unit": "ms", "reference": "10 ms message period (arrival vs schedule)", "ratio": median / 0.01},
             {"benchmark": "record.player", "metric": "timing error, p99", "value": p99 * 1e3,
              "unit": "ms", "reference": "10 ms message period (arrival vs schedule)", "ratio": p99 / 0.01},
+            {"benchmark": "record.pace", "metric": "kinematic_sim alone (fast, no consumer)",
+             "value": alone, "unit": "sim s/s", "reference": "real time", "ratio": alone},
+            {"benchmark": "record.pace", "metric": "kinematic_sim step-locked to gait_planner",
+             "value": locked, "unit": "sim s/s", "reference": "kinematic_sim alone, this run",
+             "ratio": locked / alone if alone > 0 else None},
+            {"benchmark": "record.pace",
+             "metric": f"experiment graph, recorder-paced ({lost} of {recorded} lost)",
+             "value": pace, "unit": "sim s/s",
+             "reference": "kinematic_sim step-locked to gait_planner, no recorder, this run",
+             "ratio": pace / locked if locked > 0 else None},
+            {"benchmark": "record.pace", "metric": "recorder intake in the paced graph",
+             "value": intake, "unit": "msg/s",
+             "reference": "recorder zero-loss rate, JointState, this run",
+             "ratio": intake / rec_small if rec_small > 0 else None},
         ]  # fmt: skip
     finally:
         shutil.rmtree(tmp, ignore_errors=True)

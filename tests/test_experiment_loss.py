@@ -6,6 +6,7 @@ sim steps on and its publishers' histories (depth 10) overflow before the record
 again (SIGCONT). The recorder counts the gaps in their sequence numbers.
 """
 
+import contextlib
 import json
 import os
 import signal
@@ -15,10 +16,11 @@ from pathlib import Path
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from harness import wait_until
+from rosgraph_msgs.msg import Clock
 
 pytestmark = pytest.mark.integration
 
-STALLED_STEPS = 40  # steps the sim takes past the stopped recorder: > a history of 10
+STALLED_STEPS = 300  # steps past the stopped recorder: more than its transport buffers hold
 
 
 def child(parent: int, executable: str) -> int:
@@ -52,6 +54,7 @@ def test_a_run_with_lost_messages_is_reported_refused_and_fails_strict(graph, tm
     out = tmp_path / "out"
     stderr = tmp_path / "stderr.txt"
     diagnostics = graph.subscribe("/diagnostics", DiagnosticArray)
+    clock = graph.subscribe("/clock", Clock)
     with open(stderr, "w") as err:
         proc = subprocess.Popen(
             [
@@ -71,6 +74,7 @@ def test_a_run_with_lost_messages_is_reported_refused_and_fails_strict(graph, tm
         )
     try:
         wait_until(lambda: "head linear joint" in stderr.read_text(), 120, "the profile to start")
+        wait_until(lambda: clock and clock[-1].clock.sec >= 1, 60, "sim time to run")
         recorder = child(proc.pid, "recorder")
         os.kill(recorder, signal.SIGSTOP)
         try:
@@ -80,7 +84,8 @@ def test_a_run_with_lost_messages_is_reported_refused_and_fails_strict(graph, tm
                 f"{STALLED_STEPS} steps past the stopped recorder",
             )
         finally:
-            os.kill(recorder, signal.SIGCONT)
+            with contextlib.suppress(ProcessLookupError):  # the runner gave up on it
+                os.kill(recorder, signal.SIGCONT)
         assert proc.wait(timeout=300) == 1
     finally:
         if proc.poll() is None:

@@ -20,6 +20,7 @@ from pathlib import Path
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
@@ -122,6 +123,7 @@ ARRAYS = {
     "publishes step_received and a fast-mode kinematic_sim waits for it",
 }
 STEP_RECEIVED = "step_received"  # docs/design.md "Extensions"
+BATCH = 64  # messages taken from one subscription per executor wake-up
 DRAIN_S = 2.0  # s: at most this long to take what is still queued when stopping
 DIAGNOSTICS = "/diagnostics"
 
@@ -139,6 +141,26 @@ def parse_custom_data(items: list[str]) -> dict[str, str]:
 
 def default_bag_name() -> str:
     return datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
+
+
+def _batch_taker(sub):
+    """A function taking the subscription's next queued message, or None if rclpy has none.
+
+    rclpy's executor takes one message per ready subscription and then rebuilds its wait
+    set, which costs far more than the message (a flooded recorder spent most of its time in
+    _wait_for_ready_callbacks, docs/recorder.md "Throughput"). The callback therefore takes
+    what else is queued, with the call the executor itself makes (Subscription.handle,
+    take_message); an rclpy without them gets one message per wake-up, as before.
+    """
+    handle = getattr(sub, "handle", None)
+    if handle is None or not hasattr(handle, "take_message"):
+        return None
+
+    def take():
+        with handle:
+            return handle.take_message(sub.msg_type, sub.raw)
+
+    return take
 
 
 class RecorderNode(Node):
@@ -171,6 +193,7 @@ class RecorderNode(Node):
         self._skipped: set[str] = set()
         self._step_pub = None
         self._taken = 0  # messages taken, all topics
+        self._takers: dict[str, object] = {}
         if step_topics:
             # Transient local: a simulator that starts after us still hears where we are.
             latched = QoSProfile(
@@ -324,6 +347,7 @@ class RecorderNode(Node):
             event_callbacks=events,
             raw=True,
         )
+        self._takers[topic] = _batch_taker(self._subs[topic])
         self._add_to_bag(topic)
         self.log().info(
             f"subscribed to {topic} [{type_name}] {request.reliability}/{request.durability}"
@@ -356,6 +380,20 @@ class RecorderNode(Node):
             self._fail(exc)
 
     def _on_message(self, topic: str, data: bytes, info: dict) -> None:
+        self._record(topic, data, info)
+        take = self._takers.get(topic)
+        if take is None:
+            return
+        try:
+            for _ in range(BATCH - 1):
+                taken = take()
+                if taken is None:
+                    return
+                self._record(topic, *taken)
+        except InvalidHandle:
+            return  # destroyed meanwhile (shutting down)
+
+    def _record(self, topic: str, data: bytes, info: dict) -> None:
         self._taken += 1
         session = self.session
         now = self.get_clock().now().nanoseconds if self._sim_time else time.time_ns()
