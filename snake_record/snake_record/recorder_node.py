@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import functools
 import time
-from datetime import datetime
 from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -24,12 +23,11 @@ from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
-from snake_common.params import ParamSpec
 from snake_common.ros_params import declare
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
-from snake_record.bag_writer import COMPRESSION, BagWriter
+from snake_record.bag_writer import BagWriter
 from snake_record.conversions import (
     declare_string_arrays,
     diagnostic_array,
@@ -41,6 +39,7 @@ from snake_record.conversions import (
 from snake_record.errors import BagConfigError, BagError, BagWriteError
 from snake_record.node_support import logger, run_node
 from snake_record.qos import adapt_request_to_offers
+from snake_record.recorder_settings import ARRAYS, SPECS, default_bag_name, parse_custom_data
 from snake_record.schema import DefinitionSource
 from snake_record.selection import TopicSelection
 from snake_record.session import RecordingSession, State, TopicRecord
@@ -48,99 +47,10 @@ from snake_record.session import RecordingSession, State, TopicRecord
 NAME = "recorder"
 DEFAULT_NAMESPACE = "/snake"
 
-SPECS = [
-    ParamSpec("recorder.output", "", "bag directory to create; '' = rosbag2_<date>-<time>"),
-    ParamSpec("recorder.regex", "", "record topics that fully match this regular expression"),
-    ParamSpec("recorder.exclude_regex", "", "do not record topics fully matching this regex"),
-    ParamSpec("recorder.all", False, "record every topic (hidden ones only with include_hidden)"),
-    ParamSpec("recorder.include_hidden", False, "also record hidden topics (a part starts with _)"),
-    ParamSpec("recorder.compression", "zstd", "MCAP chunk compression", choices=tuple(COMPRESSION)),
-    ParamSpec(
-        "recorder.max_bag_size",
-        0,
-        "split when a file reaches this size; 0 = never",
-        unit="B",
-        min=0,
-        max=2**62,
-        integer=True,
-    ),
-    ParamSpec(
-        "recorder.max_bag_duration",
-        0.0,
-        "split when a file spans this long; 0 = never",
-        unit="s",
-        min=0.0,
-        max=1e9,
-    ),
-    ParamSpec(
-        "recorder.flush_interval_s",
-        1.0,
-        "write and fsync at least this often: the most a crash can lose",
-        unit="s",
-        min=0.01,
-        max=3600.0,
-    ),
-    ParamSpec(
-        "recorder.chunk_size",
-        1024 * 1024,
-        "MCAP chunk size",
-        unit="B",
-        min=1024,
-        max=2**31,
-        integer=True,
-    ),
-    ParamSpec(
-        "recorder.queue_depth",
-        1000,
-        "history depth of each subscription",
-        min=1,
-        max=1_000_000,
-        integer=True,
-    ),
-    ParamSpec(
-        "recorder.discovery_interval_s",
-        0.1,
-        "how often the graph is polled for new topics",
-        unit="s",
-        min=0.01,
-        max=60.0,
-    ),
-    ParamSpec(
-        "recorder.diagnostics_period_s",
-        1.0,
-        "period of the /diagnostics status",
-        unit="s",
-        min=0.05,
-        max=60.0,
-    ),
-    ParamSpec("recorder.start_paused", False, "open the bag but write nothing until resume"),
-]
-ARRAYS = {
-    "recorder.topics": "topics to record (absolute names, or relative to the namespace)",
-    "recorder.exclude": "topics never to record",
-    "recorder.custom_data": "key=value pairs for metadata.yaml's custom_data",
-    "recorder.step_topics": "topics stamped once per sim step; when set, the recorder "
-    "publishes step_received and a fast-mode kinematic_sim waits for it",
-}
 STEP_RECEIVED = "step_received"  # docs/design.md "Extensions"
 BATCH = 64  # messages taken from one subscription per executor wake-up
 DRAIN_S = 2.0  # s: at most this long to take what is still queued when stopping
 DIAGNOSTICS = "/diagnostics"
-
-
-def parse_custom_data(items: list[str]) -> dict[str, str]:
-    """['operator=ana', 'pipe=PVC 120'] -> {'operator': 'ana', 'pipe': 'PVC 120'}."""
-    data = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise BagConfigError(f"recorder.custom_data entry {item!r} is not key=value")
-        data[key.strip()] = value
-    return data
-
-
-def default_bag_name() -> str:
-    return datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
 
 
 def _batch_taker(sub):

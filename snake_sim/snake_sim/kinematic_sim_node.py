@@ -191,7 +191,8 @@ class KinematicSim(Node):
             f"{v['sim.first_command_timeout']:g} s of a publisher appearing (sim time {t:.3f} s): "
             "stepping without waiting until the first command arrives",
             Event.LOCK_TIMEOUT: f"joint_commands for sim time {t:.3f} s not in within "
-            f"sim.lock_timeout = {v['sim.lock_timeout']:g} s: stepping without them "
+            f"sim.lock_timeout = {v['sim.lock_timeout']:g} s (latest stamped "
+            f"{self.lock.command_stamp!r}, sim time {t!r}): stepping without them "
             "(this run is not lockstep)",
             Event.CONSUMER_TIMEOUT: f"a {CONSUMED} consumer has not taken sim time {t:.3f} s "
             f"within sim.consumer_timeout = {v['sim.consumer_timeout']:g} s: stepping on "
