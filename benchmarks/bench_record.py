@@ -31,7 +31,7 @@ from snake_record.qos import Qos
 from snake_record.schema import DefinitionSource
 
 TRIAL_S = 1.5
-SMALL_RATES = [1000, 2000, 4000, 8000, 16000]
+SMALL_RATES = [1000, 2000, 4000, 8000, 16000, 32000]
 BIG_RATES = [100, 200, 400, 800, 1600]
 BIG_BYTES = 100_000
 
