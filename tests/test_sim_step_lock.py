@@ -190,3 +190,41 @@ def test_time_starts_only_with_the_expected_consumers():
     assert not v.step and v.repeat_outputs
     lk.consumed("rec", 0.0)
     assert lk.poll(1000.0, 0, 1).step
+
+
+def test_time_the_node_itself_was_stalled_is_not_counted_as_waiting():
+    lk = StepLock(LockSettings(DT, PERIOD, 0.2, 10.0, 1.0, max_poll_gap=0.02), now=0.0)
+    lk.command(0.0)
+    step(lk, 0.0)
+    step(lk, 0.001)
+    assert not step(lk, 0.002).step  # t = 0.02: waits for its command
+    # Descheduled for 0.3 s: more than lock_timeout, but the command may be queued.
+    v = step(lk, 0.302)
+    assert not v.step and v.event is None
+    lk.command(lk.time)  # ... and here it is, taken right after that poll
+    assert step(lk, 0.303).step
+    assert lk.counts[Event.LOCK_TIMEOUT] == 0
+
+
+def test_a_command_missing_while_the_node_runs_still_times_out():
+    lk = StepLock(LockSettings(DT, PERIOD, 0.2, 10.0, 1.0, max_poll_gap=0.02), now=0.0)
+    lk.command(0.0)
+    step(lk, 0.0)
+    step(lk, 0.0)
+    t, v = 0.0, None
+    while t < 0.25 and not (v and v.step):
+        t += 0.01
+        v = step(lk, t)
+    assert v.step and v.event is Event.LOCK_TIMEOUT and t == pytest.approx(0.2, abs=0.011)
+
+
+def test_a_node_polling_slowly_still_times_out():
+    lk = StepLock(LockSettings(DT, PERIOD, 0.2, 10.0, 1.0, max_poll_gap=0.02), now=0.0)
+    lk.command(0.0)
+    step(lk, 0.0)
+    step(lk, 0.0)
+    t, v = 0.0, None
+    while t < 1.0 and not (v and v.step):
+        t += 0.03  # every poll 30 ms after the last: 20 ms of each count
+        v = step(lk, t)
+    assert v.step and v.event is Event.LOCK_TIMEOUT and t == pytest.approx(0.33, abs=0.031)

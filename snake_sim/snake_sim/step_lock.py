@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from enum import Enum
 
 EPS = 1e-9  # s: stamps that are equal up to float rounding
+STALL_S = 0.02  # s of wall time between polls beyond which the node counts as stalled
 
 
 class Event(Enum):
@@ -44,6 +45,9 @@ class LockSettings:
     consumers: int = 0  # consumers to wait for before the first step
     real_time_factor: float = 0.0  # cap on sim time per wall time; 0 = none
     clock_repeat: float = 0.05  # s of wall time between repeats of the /clock waited at
+    # Polls further apart than this mean the node itself did not run (descheduled on a
+    # loaded machine): that time is not waiting, as the command may sit in its queue.
+    max_poll_gap: float = math.inf
 
     @classmethod
     def from_params(cls, values: dict) -> LockSettings:
@@ -57,6 +61,7 @@ class LockSettings:
             wait_for_commands=values["sim.wait_for_commands"],
             consumers=values["sim.consumers"],
             real_time_factor=values["sim.real_time_factor"],
+            max_poll_gap=STALL_S,
         )
 
 
@@ -87,6 +92,11 @@ class _Wait:
     def clear(self) -> None:
         self.since = None
 
+    def shift(self, gap: float) -> None:
+        """gap seconds did not count as waiting."""
+        if self.since is not None:
+            self.since += gap
+
 
 class StepLock:
     """The handshake between the sim's clock, its commander and its consumers."""
@@ -107,6 +117,7 @@ class StepLock:
         self._clock_sent = -math.inf
         self._unready = False  # the last poll waited for a consumer's first report
         self._wall_start = now
+        self._last_poll = now
 
     # inputs ---------------------------------------------------------------------------
     def command(self, stamp: float) -> None:
@@ -139,6 +150,14 @@ class StepLock:
     def poll(self, now: float, commanders: int, consumers: int) -> Verdict:
         """Whether to step at wall time `now`, given the graph's commanders and consumers."""
         self._unready = False
+        stalled = now - self._last_poll - self.settings.max_poll_gap
+        if stalled > 0:
+            # We were not running: a command that came meanwhile is still queued behind
+            # this poll (rclpy runs timers before subscriptions). A gap counts as waiting
+            # up to max_poll_gap only, so a node that is merely slow still times out.
+            self._commands.shift(stalled)
+            self._consumers.shift(stalled)
+        self._last_poll = now
         ready, event = self._commands_ready(now, commanders)
         if ready:
             ready, consumer_event = self._consumers_ready(now, consumers)
