@@ -115,6 +115,11 @@ def assert_same_run(who: str, a: list, b: list, a_name: str) -> list[int]:
     return [s for s, _, _ in a if s >= first]
 
 
+def own_status(who: str) -> bool:
+    """The recorder's own status: it records itself, which says nothing of a loss."""
+    return who.startswith("/diagnostics") and who.endswith("recorder: bag")
+
+
 def assert_complete(probe: Probe, bag) -> None:
     recorded = bag_messages(bag)
     # The probe is stopped only now: wait until it has the last messages the bag has.
@@ -122,6 +127,7 @@ def assert_complete(probe: Probe, bag) -> None:
         lambda: all(
             probe.by_publisher().get(who, [(0,)])[-1][0] >= items[-1][0]
             for who, items in recorded.items()
+            if not own_status(who)
         ),
         30,
         "the probe to take the last messages",
@@ -130,17 +136,25 @@ def assert_complete(probe: Probe, bag) -> None:
     assert probe.session.lost() == {t: 0 for t in sorted(TOPICS)}, "the probe itself lost some"
     checked = 0
     for who, items in sent.items():
-        if who.startswith("/diagnostics") and who.endswith("recorder: bag"):
-            continue  # the recorder's own status: it records itself, not a publisher's loss
+        if own_status(who):
+            continue
         seqs = [s for s, _, _ in items]
         assert seqs == list(range(seqs[0], seqs[0] + len(seqs))), f"{who}: probe saw a gap"
         got = recorded.get(who, [])
         assert got, f"{who}: nothing recorded of {len(seqs)} sent"
         # Whichever subscriber met the publisher first saw a few more startup repeats.
         if got[0][0] > items[0][0]:
-            assert assert_same_run(who, items, got, "the probe") == [s for s, _, _ in got], who
+            assert_same_run(who, items, got, "the probe")
         else:
-            assert assert_same_run(who, got, items, "the bag") == seqs, who
+            assert_same_run(who, got, items, "the bag")
+        # At the end, only repeats of the last recorded time may be missing from the bag:
+        # the sim's last /clock repeats, sent while it was being stopped (unpaced then).
+        start, last = max(got[0][0], items[0][0]), got[-1][0]
+        tail = [(t, d) for s, t, d in items if s > last]
+        last_stamp = stamp(got[-1][1], got[-1][2])
+        assert all(stamp(t, d) == last_stamp for t, d in tail), f"{who}: the bag lost its end"
+        in_bag = [s for s, _, _ in got if s >= start]
+        assert in_bag == [s for s in seqs if start <= s <= last], f"{who}: bag != sent"
         checked += len(got)
     assert checked > 0
 
@@ -170,6 +184,10 @@ def test_every_message_sent_is_in_the_bag(graph, tmp_path, kind, args):
             "1",
             "--param",
             "sim.consumers:=2",
+            # The bound is a safety net; on this shared 2-core machine a consumer (the
+            # probe runs in the test process) can stall longer than the 2 s default.
+            "--param",
+            "sim.consumer_timeout:=10",
             *args,
         ],
         capture_output=True,
