@@ -6,7 +6,9 @@ snake_record.loss counts them). It registers as a second consumer of the sim
 (step_received, sim.consumers 2), so it is paced like the recorder and cannot lose
 messages itself. The bag must hold exactly the probe's messages of each publisher, from
 its first message on; only the startup repeats at sim time 0 (sent before the recorder
-had met every publisher) may be missing before that. /diagnostics has several
+had met every publisher) may be missing before that, and at the very end up to END_SLACK
+messages sent while the graph is being stopped (no longer paced: a process that exits
+right after sending may not deliver to both subscribers). /diagnostics has several
 publishers: they are told apart by their status name.
 """
 
@@ -39,6 +41,7 @@ TOPICS = {
 }
 STEP_TOPICS = (*(f"{NS}/{t}" for t in ("joint_states", "module_states", "head_range",
                                        "body_state")), "/clock")  # fmt: skip
+END_SLACK = 3  # messages sent while the graph stops that one subscriber may miss
 RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
 
@@ -63,7 +66,8 @@ class Probe:
     def __init__(self, graph):
         self.seen: dict[str, list[tuple[int, str, bytes]]] = {t: [] for t in TOPICS}
         self.lock = threading.Lock()
-        self.session = RecordingSession(False, STEP_TOPICS)
+        # As the recorder: no report before every topic has met its publisher.
+        self.session = RecordingSession(False, STEP_TOPICS, required=tuple(TOPICS))
         for topic in TOPICS:
             ones = 0 if topic == "/diagnostics" else 1
             self.session.add(topic, TopicRecord(TOPICS[topic], publishers=ones))
@@ -71,20 +75,29 @@ class Probe:
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)  # fmt: skip
         self.ack = graph.publisher(Header, f"{NS}/step_received", latched)
-        for topic, type_name in TOPICS.items():
-            graph.subscription(message_class(type_name), topic,
-                               lambda data, info, t=topic: self._on(t, data, info),
-                               RELIABLE, raw=True)  # fmt: skip
+        self.subs = {
+            topic: graph.subscription(message_class(type_name), topic,
+                                      lambda data, info, t=topic: self._on(t, data, info),
+                                      RELIABLE, raw=True)
+            for topic, type_name in TOPICS.items()
+        }  # fmt: skip
 
     def _on(self, topic, data, info):
         with self.lock:
             self.seen[topic].append((info["publication_sequence_number"], topic, data))
+            for t, sub in self.subs.items():
+                record = self.session.topics[t]
+                record.matched = record.matched or sub.get_publisher_count() > 0
             self.session.receive(topic, data, info, 0)
             acked = self.session.acknowledge() if topic in STEP_TOPICS else None
         if acked is not None:
             msg = Header(frame_id="/test_probe")
             msg.stamp.sec, msg.stamp.nanosec = divmod(acked, 1_000_000_000)
             self.ack.publish(msg)
+
+    def count(self) -> int:
+        with self.lock:
+            return sum(map(len, self.seen.values()))
 
     def by_publisher(self) -> dict[str, list[tuple[int, str, bytes]]]:
         out: dict[str, list] = {}
@@ -122,16 +135,15 @@ def own_status(who: str) -> bool:
 
 def assert_complete(probe: Probe, bag) -> None:
     recorded = bag_messages(bag)
-    # The probe is stopped only now: wait until it has the last messages the bag has.
-    wait_until(
-        lambda: all(
-            probe.by_publisher().get(who, [(0,)])[-1][0] >= items[-1][0]
-            for who, items in recorded.items()
-            if not own_status(who)
-        ),
-        30,
-        "the probe to take the last messages",
-    )
+
+    # The probe is stopped only now: let it take what is still on its way.
+    def settled():
+        now = probe.count()
+        settled.counts.append(now)
+        return len(settled.counts) > 25 and settled.counts[-25] == now  # 0.5 s unchanged
+
+    settled.counts = []
+    wait_until(settled, 30, "the probe to take the last messages", interval=0.02)
     sent = probe.by_publisher()
     assert probe.session.lost() == {t: 0 for t in sorted(TOPICS)}, "the probe itself lost some"
     checked = 0
@@ -147,13 +159,13 @@ def assert_complete(probe: Probe, bag) -> None:
             assert_same_run(who, items, got, "the probe")
         else:
             assert_same_run(who, got, items, "the bag")
-        # At the end, only repeats of the last recorded time may be missing from the bag:
-        # the sim's last /clock repeats, sent while it was being stopped (unpaced then).
-        start, last = max(got[0][0], items[0][0]), got[-1][0]
-        tail = [(t, d) for s, t, d in items if s > last]
-        last_stamp = stamp(got[-1][1], got[-1][2])
-        assert all(stamp(t, d) == last_stamp for t, d in tail), f"{who}: the bag lost its end"
-        in_bag = [s for s, _, _ in got if s >= start]
+        # The run is paced; its end is not: what a node sends while the graph is being
+        # stopped (the sim's last /clock repeats, the last commands and statuses) can
+        # miss one of the two subscribers when its process exits before delivery. A few
+        # such messages at the very end are allowed (END_SLACK), nothing in between.
+        start, last = max(got[0][0], items[0][0]), min(got[-1][0], items[-1][0])
+        assert abs(got[-1][0] - items[-1][0]) <= END_SLACK, f"{who}: the ends differ"
+        in_bag = [s for s, _, _ in got if start <= s <= last]
         assert in_bag == [s for s in seqs if start <= s <= last], f"{who}: bag != sent"
         checked += len(got)
     assert checked > 0

@@ -188,8 +188,9 @@ def test_time_starts_only_with_the_expected_consumers():
     assert not lk.poll(1000.0, 0, 0).step  # no bound: the graph is not complete
     v = lk.poll(1000.0, 0, 1)
     assert not v.step and v.repeat_outputs
+    assert not lk.poll(5000.0, 0, 1).step  # no first_command_timeout for the expected one
     lk.consumed("rec", 0.0)
-    assert lk.poll(1000.0, 0, 1).step
+    assert lk.poll(5000.0, 0, 1).step
 
 
 def test_time_the_node_itself_was_stalled_is_not_counted_as_waiting():

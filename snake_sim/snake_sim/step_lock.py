@@ -215,8 +215,12 @@ class StepLock:
 
     def _consumers_ready(self, now: float, consumers: int) -> tuple[bool, Event | None]:
         wait = self._consumers
-        if self.steps == 0 and consumers < self.settings.consumers:
-            wait.expired(now, math.inf)  # time starts with its expected consumers, unbounded
+        expected = self.settings.consumers
+        if self.steps == 0 and (consumers < expected or len(self.acks) < expected):
+            # Time starts with its expected consumers, each ready, unbounded: a recorder
+            # reports only once every topic it records has a publisher (slow to start).
+            self._unready = True
+            wait.expired(now, math.inf)
             return False, None
         if consumers <= 0:
             wait.clear()
