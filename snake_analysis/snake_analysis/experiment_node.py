@@ -16,7 +16,6 @@ import rclpy
 from action_msgs.msg import GoalStatus
 from rclpy.action import ActionClient
 from rclpy.context import Context
-from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -217,9 +216,6 @@ class ExperimentClient:
             # instead of waiting sim.lock_timeout per step for commands that stopped.
             with self._spin.paused():
                 self.node.destroy_subscription(sub)
-            # Its last commands reach the recorder before the publisher goes.
-            self.commands.wait_for_all_acked(Duration(seconds=2.0))
-            with self._spin.paused():
                 self.node.destroy_publisher(self.commands)
                 self.commands = None
 
