@@ -248,7 +248,8 @@ def paced_graph(tmp: Path) -> tuple[float, float, int, int]:
     from harness import wait_until
     from rosgraph_msgs.msg import Clock
     from snake_analysis.runner import NAMESPACE, RECORDED, SIM_DEFAULTS, SIM_FAST, STEP_TOPICS
-    from snake_record.bag_status import last_statuses, recorder_losses
+    from snake_record.bag_status import recorder_losses
+    from snake_record.conversions import last_statuses
 
     bag = tmp / "paced"
     graph = Harness(node_name="bench_pace_probe")

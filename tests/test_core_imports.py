@@ -15,7 +15,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("snake_analysis", "snake_common", "snake_driver", "snake_gait", "snake_record",
-            "snake_sim")  # fmt: skip
+            "snake_sim", "snake_view")  # fmt: skip
 RCLPY_LAYER_NAMES = ("conversions.py", "entry_points.py")
 RCLPY_HELPERS = {
     "snake_common/node_main.py": "run_node: init, spin, signals and shutdown of a node process",

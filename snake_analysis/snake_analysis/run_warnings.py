@@ -24,7 +24,8 @@ SIM_COUNTERS = {
 
 def bag_warnings(bag: Path) -> list[dict]:
     """The warnings one bag's /diagnostics hold (empty when the run was whole)."""
-    from snake_record.bag_status import last_statuses, recorder_losses
+    from snake_record.bag_status import recorder_losses
+    from snake_record.conversions import last_statuses
     from snake_record.errors import BagError
 
     name = Path(bag).name

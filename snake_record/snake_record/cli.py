@@ -13,7 +13,8 @@ import argparse
 import sys
 
 from snake_record.bag import bag_files, bag_metadata, read_messages
-from snake_record.bag_status import DIAGNOSTICS, last_statuses, recorder_losses
+from snake_record.bag_status import DIAGNOSTICS, recorder_losses
+from snake_record.conversions import last_statuses
 from snake_record.errors import BagError
 from snake_record.recover import recover
 

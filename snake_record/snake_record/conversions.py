@@ -150,3 +150,14 @@ def diagnostic_array(
     array = DiagnosticArray(status=[status])
     array.header.stamp = stamp
     return array
+
+
+def last_statuses(bag_dir: str | os.PathLike) -> dict[str, dict[str, str]]:
+    """{status name: its key/values} of the last status of each name on /diagnostics."""
+    last: dict[str, dict[str, str]] = {}
+    for m in read_messages(bag_dir, ["/diagnostics"]):
+        if m.topic != "/diagnostics":
+            continue
+        for status in deserialize_message(m.data, DiagnosticArray).status:
+            last[status.name] = {kv.key: kv.value for kv in status.values}
+    return last
