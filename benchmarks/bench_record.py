@@ -23,6 +23,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from benchlib import paced_publish
 from mcap.writer import CompressionType, Writer
 from snake_record.bag import read_messages
 from snake_record.bag_writer import BagWriter
@@ -183,13 +184,7 @@ def zero_loss_rate(graph: Graph, tmp: Path, msg, topic: str, rates: list[int]) -
         call(graph, "/snake/recorder/resume" if k == 0 else "/snake/recorder/start")
         bag = out if k == 0 else out.with_name(f"{out.name}_{k + 1}")
         count = int(rate * TRIAL_S)
-        started = time.perf_counter()
-        for i in range(count):
-            due = started + i / rate
-            while time.perf_counter() < due:
-                pass  # pacing the stream: a sleep is too coarse at these rates
-            pub.publish(msg)
-        achieved = count / (time.perf_counter() - started)
+        achieved = paced_publish(pub, msg, rate, count)
         pub.wait_for_all_acked(graph.rclpy.duration.Duration(seconds=10))
         graph.spin_until(lambda c=count: written[0] >= c, 10)
         call(graph, "/snake/recorder/stop")

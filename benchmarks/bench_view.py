@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 from bench_record import Graph, joint_state
-from benchlib import cpu_seconds, row
+from benchlib import cpu_seconds, paced_publish, row
 
 TOPIC = "/bench/joint_states"
 RATES = [500, 1000, 2000, 4000, 8000]
@@ -66,13 +66,7 @@ def trial(graph: Graph, pub, peer: Peer, rate: int, cpu_pid: int) -> tuple[bool,
     count = int(rate * TRIAL_S)
     before_count = peer.count()
     before_cpu = cpu_seconds(cpu_pid)
-    started = time.perf_counter()
-    for i in range(count):
-        due = started + i / rate
-        while time.perf_counter() < due:
-            pass  # pacing the stream: a sleep is too coarse at these rates
-        pub.publish(msg)
-    achieved = count / (time.perf_counter() - started)
+    achieved = paced_publish(pub, msg, rate, count)
     pub.wait_for_all_acked(graph.rclpy.duration.Duration(seconds=10))
     deadline = time.monotonic() + 10
     got = peer.count() - before_count

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import time
 from pathlib import Path
 
 
@@ -22,3 +23,15 @@ def cpu_seconds(pid: int) -> float:
     """User + system CPU time a process has used so far (from /proc)."""
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def paced_publish(pub, msg, rate: float, count: int) -> float:
+    """Publish msg count times at rate (busy-waiting: a sleep is too coarse at these
+    rates); return the rate achieved."""
+    started = time.perf_counter()
+    for i in range(count):
+        due = started + i / rate
+        while time.perf_counter() < due:
+            pass
+        pub.publish(msg)
+    return count / (time.perf_counter() - started)

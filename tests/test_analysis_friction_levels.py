@@ -9,23 +9,10 @@ import math
 
 import numpy as np
 import pytest
+from test_analysis_friction import F_N, TRUTH  # the same known truths
 
 from snake_analysis import friction as fr
 
-G = 9.80665
-F_N = 0.271 * G
-TRUTH = {
-    "coulomb": {"mu_coulomb": 0.42},
-    "viscous": {"mu_coulomb": 0.18, "mu_viscous": 14.0},
-    "stiction": {"mu_static": 0.55, "mu_coulomb": 0.30, "mu_viscous": 4.0},
-    "stribeck": {
-        "mu_coulomb": 0.15,
-        "mu_static": 0.45,
-        "mu_viscous": 8.0,
-        "stribeck_velocity": 0.002,
-        "stribeck_exponent": 2.0,
-    },
-}
 # the extended protocol's speeds (experiments.FRICTION_SPEEDS_MM_S), both directions
 SPEEDS = np.array([0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 2, 3, 4.5, 6, 8, 10, 12]) * 1e-3
 SEEDS = 200
