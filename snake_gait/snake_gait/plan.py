@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from snake_common.params import joint_names
+from snake_common.params import GaitPattern, joint_names, names
 
 from snake_gait import anchor_test, concertina, rectilinear
 from snake_gait.errors import GeometryError, LimitError
@@ -34,7 +34,7 @@ from snake_gait.params import GaitSettings
 from snake_gait.trajectory import evaluate, quintic_coefficients, rest_to_rest_duration
 
 LIMIT_SLACK = 1e-9
-PATTERNS = ("concertina", "rectilinear", "anchor_test")
+PATTERNS = names(GaitPattern)  # the shared table's closed set: one list of patterns
 
 
 @dataclass(frozen=True, eq=False)
