@@ -99,13 +99,22 @@ class Probe:
         with self.lock:
             return sum(map(len, self.seen.values()))
 
-    def by_publisher(self) -> dict[str, list[tuple[int, str, bytes]]]:
+    def by_publisher(self, run: int = 0) -> dict[str, list[tuple[int, str, bytes]]]:
+        """What each publisher sent in the run-th graph of the experiment (a friction
+        experiment runs its calibration graph first: new processes, whose sequence
+        numbers start again)."""
         out: dict[str, list] = {}
         with self.lock:
             for items in self.seen.values():
                 for seq, t, data in items:
                     out.setdefault(key(t, data), []).append((seq, t, data))
-        return out
+        runs = {}
+        for who, items in out.items():
+            starts = [0] + [i for i in range(1, len(items)) if items[i][0] < items[i - 1][0]]
+            if run < len(starts):
+                end = starts[run + 1] if run + 1 < len(starts) else len(items)
+                runs[who] = items[starts[run] : end]
+        return runs
 
 
 def bag_messages(bag) -> dict[str, list[tuple[int, str, bytes]]]:
@@ -133,7 +142,7 @@ def own_status(who: str) -> bool:
     return who.startswith("/diagnostics") and who.endswith("recorder: bag")
 
 
-def assert_complete(probe: Probe, bag) -> None:
+def assert_complete(probe: Probe, bag, run: int = 0) -> None:
     recorded = bag_messages(bag)
 
     # The probe is stopped only now: let it take what is still on its way.
@@ -144,7 +153,7 @@ def assert_complete(probe: Probe, bag) -> None:
 
     settled.counts = []
     wait_until(settled, 30, "the probe to take the last messages", interval=0.02)
-    sent = probe.by_publisher()
+    sent = probe.by_publisher(run)
     assert probe.session.lost() == {t: 0 for t in sorted(TOPICS)}, "the probe itself lost some"
     checked = 0
     for who, items in sent.items():
@@ -175,7 +184,7 @@ def assert_complete(probe: Probe, bag) -> None:
     ("kind", "args"),
     [
         ("locomotion", ["--cycles", "1"]),
-        ("friction", ["--speeds", "6"]),
+        ("friction", ["--speeds", "6,9,12"]),
         ("rectilinear", ["--cycles", "1", "--surfaces", "dry"]),
         (
             "stability",
@@ -211,6 +220,9 @@ def test_every_message_sent_is_in_the_bag(graph, tmp_path, kind, args):
     # A late command (a lock timeout, on a loaded machine) breaks lockstep but loses nothing.
     kinds = {w["kind"] for w in summary["warnings"]}
     assert not kinds & {"lost_messages", "consumer_timeouts"}, summary["warnings"]
-    bags = [p.parent for p in out.glob("*/metadata.yaml")]
-    assert len(bags) == 1
-    assert_complete(probe, bags[0])
+    bags = sorted(p.parent.name for p in out.glob("*/metadata.yaml"))
+    # friction: its no-load calibration graph first, then the run, one after the other
+    order = ["calibration", "bag"] if kind == "friction" else ["bag"]
+    assert bags == sorted(order)
+    for run, name in enumerate(order):
+        assert_complete(probe, out / name, run)

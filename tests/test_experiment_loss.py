@@ -60,8 +60,8 @@ def test_a_run_with_lost_messages_is_reported_refused_and_fails_strict(graph, tm
             [
                 "snake-experiment",
                 "friction",
-                "--speeds",
-                "3",
+                "--speeds",  # three levels per direction: the fewest a fit takes
+                "6,9,12",
                 "--out",
                 str(out),
                 "--jobs",
@@ -73,8 +73,10 @@ def test_a_run_with_lost_messages_is_reported_refused_and_fails_strict(graph, tm
             stderr=err,
         )
     try:
-        wait_until(lambda: "head linear joint" in stderr.read_text(), 120, "the profile to start")
-        wait_until(lambda: clock and clock[-1].clock.sec >= 1, 60, "sim time to run")
+        # The friction run proper, after its no-load calibration run (its own processes).
+        wait_until(lambda: "[friction] head linear joint" in stderr.read_text(), 240, "the profile")
+        seen = len(clock)
+        wait_until(lambda: len(clock) > seen and clock[-1].clock.sec >= 1, 60, "sim time to run")
         recorder = child(proc.pid, "recorder")
         os.kill(recorder, signal.SIGSTOP)
         try:
@@ -96,9 +98,10 @@ def test_a_run_with_lost_messages_is_reported_refused_and_fails_strict(graph, tm
 
     summary = json.loads((out / "summary.json").read_text())
     assert summary["analysed"] is False
-    lost = {w["topic"]: w["count"] for w in summary["warnings"] if w["kind"] == "lost_messages"}
+    warnings = [w for w in summary["warnings"] if w["bag"] == "bag"]
+    lost = {w["topic"]: w["count"] for w in warnings if w["kind"] == "lost_messages"}
     assert lost.get("/snake/joint_states", 0) > 0, summary["warnings"]
-    (timeouts,) = [w["count"] for w in summary["warnings"] if w["kind"] == "consumer_timeouts"]
+    (timeouts,) = [w["count"] for w in warnings if w["kind"] == "consumer_timeouts"]
     assert timeouts >= STALLED_STEPS
 
     info = run("snake-bag", "info", str(out / "bag"))

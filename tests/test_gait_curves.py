@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from snake_gait.curves import AnchorCurve, lay_modules, modules_per_rise, rise_length
 from snake_gait.errors import GeometryError
@@ -146,6 +146,9 @@ def test_a_joint_exactly_one_module_length_away_is_found(ratio, width, lap):
     peaks = np.nonzero((dist[1:-1] > dist[:-2]) & (dist[1:-1] > dist[2:]))[0] + 1
     peaks = [i for i in peaks if dist[i] - max(dist[i - 50], dist[i + 50]) > 1e-7]
     i = peaks[lap]
+    # Only a peak that no earlier point of the curve reaches is the first point at that
+    # distance (else the curve crosses the circle earlier, and that crossing is the joint).
+    assume(dist[: i - 50].max() < dist[i] - 1e-9)
     best = minimize_scalar(
         lambda x: -float(np.hypot(*(curve.points(x)[0] - start))),
         bounds=(u[i - 1], u[i + 1]),

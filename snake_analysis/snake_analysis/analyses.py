@@ -212,11 +212,11 @@ def _friction_chain(recordings, runs, calibration, out: Path, criterion: str) ->
     summary["levels"] = len(chain.levels)
     v = np.array([x.velocity for x in chain.levels])
     f = np.array([x.force for x in chain.levels])
-    fig = plots.friction_fits(
+    figure = plots.friction_fits_figure(
         v, f, chain.summary["normal_force_N"], chain.result.fits, chain.result.best.model,
-        out / "friction_fits.png",
-        title=f"Friction force against velocity ({_param(rec, 'pipe.surface', 'dry')})",
+        title=friction_title(rec),
     )  # fmt: skip
+    fig = plots.save(figure, out / "friction_fits.png")
     summary["figures"] = [fig.name]
     return summary
 

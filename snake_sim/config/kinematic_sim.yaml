@@ -10,6 +10,8 @@
       lock_timeout: 0.2  # fast mode: wall time to wait for joint_commands of the current sim time before stepping anyway [s]
       wait_for_commands: true  # fast mode: sim time starts only once a joint_commands publisher exists, and goes no further than one command period until its first command arrives
       first_command_timeout: 10.0  # fast mode: wall time a new commander may take for its first command before sim time runs on without it [s]
+      consumer_timeout: 2.0  # fast mode: wall time to wait for every registered consumer (a step_received publisher, e.g. the recorder) to take the current step before stepping anyway [s]
+      consumers: 0  # fast mode: sim time starts only once this many consumers publish step_received and have reported (the experiment runner: 1, its recorder)
       start_x: 0.0  # x of the head's front at reset [m]
       obstacle_x: 2.0  # x of the pipe end or obstacle the head sensor sees [m]
       range_min: 0.1  # head sensor minimum range [m]
