@@ -112,7 +112,8 @@ def test_a_run_with_lost_messages_is_reported_refused_and_fails_strict(graph, tm
     assert analysed.returncode == 0, analysed.stderr
     assert "message(s) lost on /snake/joint_states" in analysed.stderr
     after = json.loads((out / "summary.json").read_text())
-    assert after["best_model"] and after["warnings"] == summary["warnings"]
+    # That bag's warnings: the 20 ms bound may also have cut the calibration run short.
+    assert after["best_model"] and after["warnings"] == warnings
 
     strict = run("snake-analyze", "friction", str(out / "bag"), "--allow-loss", "--strict")
     assert strict.returncode == 1
