@@ -304,15 +304,28 @@ def test_diagnostics_count_the_solvers_inaccurate_steps_by_status(graph):
     assert int(diag_value(later, "solver_AlmostSolved")) >= int(
         diag_value(diag, "solver_AlmostSolved")
     )
+    # every counted step took interior-point iterations (>= 1 per solve), and the total
+    # grows with the steps
+    assert int(diag_value(later, "solver_iterations")) > 0
+    assert int(diag_value(later, "solver_iterations_total")) >= int(
+        diag_value(later, "solver_steps")
+    )
+    assert int(diag_value(later, "solver_iterations_total")) > int(
+        diag_value(diag, "solver_iterations_total")
+    )
     # ... until ~/reset starts a new one (a reused graph's next bag counts its own)
     assert graph.call(f"{NS}/kinematic_sim/reset", Trigger, timeout=10).success
     before = int(diag_value(later, "solver_steps"))
-    graph.wait_for_message(
+    before_iterations = int(diag_value(later, "solver_iterations_total"))
+    restarted = graph.wait_for_message(
         "/diagnostics",
         DiagnosticArray,
         lambda m: int(diag_value(m, "solver_steps") or 0) < before,
         timeout=10,
     )
+    # the iterations restart with the steps: no more than the new steps can have taken
+    # if the old total had carried over, it would be at least before_iterations
+    assert int(diag_value(restarted, "solver_iterations_total")) < before_iterations
 
 
 def test_fast_mode_hold_stops_time_silently_until_a_reset(graph):

@@ -9,8 +9,12 @@ run that bends the head joint), so counted but no warning. Anything else
 (MaxIterations, NumericalError, InsufficientProgress, an infeasibility, ...)
 is a failed step: the robot moved by a solution that did not converge, so the
 node warns (log and WARN level) and the experiment's warnings list it. The
-decoupled statics (sim.statics = decoupled) has no solver status: its steps
-are not counted.
+decoupled statics (sim.statics = decoupled) has no solver status (None): its
+steps are not counted.
+
+The interior-point iterations of the steps are counted too (the last step's and
+the total, so total / steps is the mean): a rise says the programs got harder
+(stiffer contacts, a bad scaling) before any step fails.
 """
 
 from __future__ import annotations
@@ -29,14 +33,21 @@ class SolverHealth:
         self.latest = NONE
         self.steps = 0
         self.by_status: Counter = Counter()  # status other than Solved -> steps
+        self.iterations = 0  # the latest step's, over all its solves
+        self.total_iterations = 0
 
-    def record(self, status: str | None) -> bool:
-        """Count one step's status (None: a step without a solver); True if it is
-        the first step to fail with that status (the node warns then)."""
+    def record(self, status: str | None, iterations: int = 0) -> bool:
+        """Count one step's status and interior-point iterations (status None: a step
+        without a solver, not counted); True if it is the first step to fail with
+        that status (the node warns then)."""
         if status is None:
             return False
+        if iterations < 0:
+            raise ValueError(f"a step's solver iterations cannot be negative: {iterations}")
         self.steps += 1
         self.latest = status
+        self.iterations = iterations
+        self.total_iterations += iterations
         if status == SOLVED:
             return False
         self.by_status[status] += 1
@@ -44,10 +55,12 @@ class SolverHealth:
 
     @property
     def inaccurate_steps(self) -> int:
+        """Steps that ended within Clarabel's reduced tolerances only."""
         return sum(self.by_status[s] for s in INACCURATE)
 
     @property
     def failed_steps(self) -> int:
+        """Steps that ended neither solved nor almost solved."""
         return sum(self.by_status.values()) - self.inaccurate_steps
 
     def values(self) -> dict:
@@ -57,5 +70,7 @@ class SolverHealth:
             "solver_steps": self.steps,
             "solver_inaccurate_steps": self.inaccurate_steps,
             "solver_failed_steps": self.failed_steps,
+            "solver_iterations": self.iterations,
+            "solver_iterations_total": self.total_iterations,
             **{f"solver_{status}": n for status, n in sorted(self.by_status.items())},
         }

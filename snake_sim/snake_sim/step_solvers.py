@@ -36,14 +36,15 @@ class SolverReport:
     """The last step's solver outcome, for the node's diagnostics."""
 
     backend: str  # sim.solver
-    status: str  # Clarabel's status name of the step's last solve ("Solved" when converged)
+    status: str | None  # Clarabel's status name of the step's last solve ("Solved" when
+    # converged); None: the step had no solver
     iterations: int  # interior-point iterations over the step's solves
     solves: int  # programs solved in the step
 
     @classmethod
     def none(cls, backend: str = "") -> SolverReport:
         """Before the first coupled step (or with the decoupled statics)."""
-        return cls(backend, "", 0, 0)
+        return cls(backend, None, 0, 0)
 
 
 @dataclass(frozen=True)

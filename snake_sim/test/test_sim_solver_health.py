@@ -1,5 +1,6 @@
 """snake_sim.solver_health: every step's solver status counted for /diagnostics."""
 
+import pytest
 from snake_sim.solver_health import NONE, SolverHealth
 
 
@@ -10,6 +11,8 @@ def test_solved_steps_are_counted_and_nothing_is_inaccurate_or_failed():
         "solver_steps": 0,
         "solver_inaccurate_steps": 0,
         "solver_failed_steps": 0,
+        "solver_iterations": 0,
+        "solver_iterations_total": 0,
     }
     for _ in range(3):
         assert not h.record("Solved")
@@ -38,3 +41,24 @@ def test_a_step_without_a_solver_is_not_counted():
     h = SolverHealth()
     assert not h.record(None)  # sim.statics = decoupled
     assert h.steps == 0 and h.latest == NONE
+    assert h.values()["solver_iterations_total"] == 0
+
+
+def test_iterations_are_the_last_steps_and_the_sum_over_the_counted_steps():
+    h = SolverHealth()
+    for status, iterations in (("Solved", 9), ("AlmostSolved", 14), ("MaxIterations", 50)):
+        h.record(status, iterations)
+    h.record(None, 0)  # no solver: neither the last step's count nor the sum changes
+    v = h.values()
+    assert v["solver_iterations"] == 50
+    assert v["solver_iterations_total"] == 9 + 14 + 50
+    assert v["solver_iterations_total"] / v["solver_steps"] == pytest.approx(73 / 3)
+
+
+def test_a_negative_iteration_count_is_refused_and_changes_nothing():
+    h = SolverHealth()
+    h.record("Solved", 7)
+    before = h.values()
+    with pytest.raises(ValueError, match="iterations"):
+        h.record("Solved", -1)
+    assert h.values() == before

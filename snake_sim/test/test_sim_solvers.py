@@ -263,6 +263,7 @@ def test_the_step_reports_its_solver_status_and_iterations():
     cfg = SimConfig.from_params({"robot.module_count": 4})
     sim = SnakeSim(cfg)
     assert sim.snapshot.solver.solves == 0
+    assert sim.snapshot.solver.status is None  # no step yet: no solver status, not ""
     sim.set_command(cfg.joint_names, np.concatenate((np.full(3, 0.2), np.zeros(3))))
     report = sim.step(0.01).solver
     assert report.backend == Backend.CLARABEL_REUSE.value == cfg.solver
