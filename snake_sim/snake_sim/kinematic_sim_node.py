@@ -48,7 +48,7 @@ from snake_sim import conversions
 from snake_sim.blas import limit_threads
 from snake_sim.errors import CommandError, ConfigError
 from snake_sim.model import SimConfig, SnakeSim
-from snake_sim.settings import SIM
+from snake_sim.settings import SIM, Mode
 from snake_sim.solver_health import SolverHealth
 from snake_sim.step_lock import Event, LockSettings, StepLock
 
@@ -81,9 +81,9 @@ class KinematicSim(Node):
         super().__init__(NAME, namespace=NAMESPACE, **kwargs)
         self._values = ros_params.declare(self, SPECS, extra_check=_config_reason)
         self.model = SnakeSim(self._build_config())
-        mode = self._values["sim.mode"]
         use_sim_time = bool(self.get_parameter("use_sim_time").value)
-        self.fast = mode == "fast" or (mode == "auto" and use_sim_time)
+        self.mode = Mode(self._values["sim.mode"]).resolve(use_sim_time)
+        self.fast = self.mode == Mode.FAST
         self.dt = 1.0 / self._values["sim.rate_hz"]
         self.lock = StepLock(LockSettings.from_params(self._values), time.monotonic())
         self.rejected: Counter = Counter()
@@ -139,7 +139,7 @@ class KinematicSim(Node):
         else:
             self.timer = self.create_timer(self.dt, self._realtime_tick)
         self.get_logger().info(
-            f"kinematic_sim ready: {'fast' if self.fast else 'realtime'} mode, "
+            f"kinematic_sim ready: {self.mode} mode, "
             f"{self.model.config.module_count} modules, {self.model.config.pipe.shape} pipe, "
             f"surface {self._values['pipe.surface']}, step {self.dt:.4g} s"
         )
@@ -365,7 +365,7 @@ class KinematicSim(Node):
             level, message = Level.WARN, "commands stale: holding position"
         wall = time.monotonic() - self.wall_start
         values = {
-            "mode": "fast" if self.fast else "realtime",
+            "mode": self.mode.value,
             "sim_time": f"{self.clock_time:.3f}",
             "steps": self.steps,
             "real_time_factor": f"{(self.clock_time - self.clock_start) / wall:.3f}"

@@ -22,7 +22,8 @@ from snake_sim.errors import ConfigError
 from snake_sim.friction import FrictionLaw, law_from_params
 from snake_sim.pipe import Pipe
 from snake_sim.sensor import RangeSensor
-from snake_sim.settings import SIM
+from snake_sim.settings import SIM, Statics
+from snake_sim.tube import TubeModel
 
 GRAVITY = coupled.GRAVITY
 ALL_SPECS = SHARED + SIM
@@ -44,7 +45,7 @@ class SimConfig:
     servo_band: float
     start_x: float
     seed: int
-    statics: str = table_default(SIM, "sim.statics")
+    statics: str = table_default(SIM, "sim.statics")  # settings.Statics
     solver: str = table_default(SIM, "sim.solver")  # step_solvers.Backend
     linear_stiffness: float = table_default(SIM, "sim.linear_stiffness")  # N/m, 0 = rigid
     linear_backlash: float = table_default(SIM, "sim.linear_backlash")  # m, total play
@@ -59,7 +60,7 @@ class SimConfig:
         if v["sim.range_max"] <= v["sim.range_min"]:
             raise ConfigError("sim.range_max must be above sim.range_min")
         law = law_from_params(v, v["sim.friction_backward_scale"])
-        if law.creep_width > 0 and v["sim.statics"] != "coupled":
+        if law.creep_width > 0 and v["sim.statics"] != Statics.COUPLED:
             raise ConfigError("friction.creep_width needs sim.statics coupled (docs/sim.md, Creep)")
         return cls(
             module_count=v["robot.module_count"],
@@ -82,7 +83,7 @@ class SimConfig:
                 v["pipe.slope_deg"],
                 v["robot.module_width"],
                 v["robot.module_height"],
-                v["sim.tube_model"] if v["sim.statics"] == "coupled" else "wedge",
+                v["sim.tube_model"] if v["sim.statics"] == Statics.COUPLED else TubeModel.WEDGE,
             ),
             friction=law,
             sensor=RangeSensor(
@@ -240,7 +241,7 @@ class SnakeSim:
         DC-motor speeds for last step's loads, then the statics of the new shape."""
         if not (dt > 0 and math.isfinite(dt)):
             raise ConfigError(f"time step must be positive, got {dt}")
-        if self.config.statics == "coupled":
+        if self.config.statics == Statics.COUPLED:
             return self._step_coupled(dt)
         return self._step_decoupled(dt)
 

@@ -2,18 +2,42 @@
 
 from __future__ import annotations
 
+from enum import StrEnum
+
 from snake_common.params import ParamSpec, names
 
 from snake_sim.step_solvers import Backend
 from snake_sim.tube import TubeModel
 
+
+class Mode(StrEnum):
+    """sim.mode: what paces the steps (AUTO picks FAST or REALTIME from use_sim_time)."""
+
+    AUTO = "auto"
+    REALTIME = "realtime"
+    FAST = "fast"
+
+    def resolve(self, use_sim_time: bool) -> Mode:
+        """The mode the node runs in: AUTO is FAST on sim time, REALTIME otherwise."""
+        if self is Mode.AUTO:
+            return Mode.FAST if use_sim_time else Mode.REALTIME
+        return self
+
+
+class Statics(StrEnum):
+    """sim.statics: how a step's forces and motion are found."""
+
+    COUPLED = "coupled"  # one convex program per step (snake_sim.coupled)
+    DECOUPLED = "decoupled"  # v1's lateral-then-axial pair (contact, balance)
+
+
 SIM = (
     ParamSpec(
         "sim.mode",
-        "auto",
+        Mode.AUTO.value,
         "realtime: wall-clock timer; fast: owns /clock, steps as fast as the graph keeps up; "
         "auto: fast when use_sim_time is true",
-        choices=("auto", "realtime", "fast"),
+        choices=names(Mode),
     ),
     ParamSpec(
         "sim.rate_hz", 100.0, "model steps per second of (sim) time", "Hz", min=1.0, max=2000.0
@@ -101,10 +125,10 @@ SIM = (
     ),
     ParamSpec(
         "sim.statics",
-        "coupled",
+        Statics.COUPLED.value,
         "coupled: one convex program per step (joints, floor and walls together, friction "
         "in the joint torques); decoupled: the v1 lateral-then-axial pair (rigid limit)",
-        choices=("coupled", "decoupled"),
+        choices=names(Statics),
     ),
     ParamSpec(
         "sim.tube_model",

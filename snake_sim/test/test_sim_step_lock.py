@@ -250,3 +250,18 @@ def test_a_command_missing_while_the_node_runs_still_times_out():
 def test_a_node_polling_slowly_still_times_out():
     v, t = _poll_until_step(0.03, give_up=1.0)  # 30 ms between polls: 20 ms of each count
     assert v.step and v.event is Event.LOCK_TIMEOUT and t == pytest.approx(0.33, abs=0.031)
+
+
+@pytest.mark.parametrize(
+    ("mode", "use_sim_time", "runs"),
+    [
+        ("auto", True, "fast"),
+        ("auto", False, "realtime"),
+        ("fast", False, "fast"),
+        ("realtime", True, "realtime"),
+    ],
+)
+def test_sim_mode_auto_follows_use_sim_time_and_the_others_stand(mode, use_sim_time, runs):
+    from snake_sim.settings import Mode
+
+    assert Mode(mode).resolve(use_sim_time) == runs
