@@ -28,16 +28,18 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from snake_common.params import GaitPattern, names
+from snake_gait.anchor_test import Phase as AnchorTestPhase
+from snake_gait.concertina import Phase as ConcertinaPhase
 from snake_gait.roles import AnchorRole
 
 from snake_analysis.recording import Recording, RecordingError
 
 THRESHOLD_FRACTION = 0.05  # of gait.linear_protrusion
 DIC_RESOLUTION_M = 1.0 / 6000.0  # one pixel of the paper's 6 px/mm correlation
-# Phase names of the patterns (snake_gait: anchor_test.PHASES, concertina.CYCLE).
 PHASE_NAMES = {
-    "anchor_test": ("push", "return"),
-    "concertina": ("handover", "push", "anchor_front", "release_rear", "pull"),
+    GaitPattern.ANCHOR_TEST: names(AnchorTestPhase),
+    GaitPattern.CONCERTINA: names(ConcertinaPhase),
 }
 
 
@@ -162,8 +164,8 @@ def rear_modules(rec: Recording) -> tuple[set[int], str]:
 
 
 def _phase_name(pattern: str, phase: int) -> str:
-    names = PHASE_NAMES.get(pattern, ())
-    return names[phase - 1] if 1 <= phase <= len(names) else f"phase_{phase}"
+    phases = PHASE_NAMES.get(pattern, ())
+    return phases[phase - 1] if 1 <= phase <= len(phases) else f"phase_{phase}"
 
 
 def _phases(rec: Recording, t0: float, t1: float, tb: np.ndarray, x: np.ndarray) -> list[Slip]:

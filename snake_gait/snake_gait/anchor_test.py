@@ -22,15 +22,22 @@ The head ends each cycle where it began, so the predicted advance is 0.
 
 from __future__ import annotations
 
-import numpy as np
-from snake_common.params import join_joints
+from enum import StrEnum
 
-from snake_gait.concertina import PRESS, TOUCH, AnchorShape, fit_anchor
+import numpy as np
+from snake_common.params import join_joints, names
+
+from snake_gait.concertina import AnchorShape, Grip, fit_anchor
 from snake_gait.errors import GeometryError
 from snake_gait.geometry import Geometry
 from snake_gait.params import GaitSettings
 
-PHASES = ("push", "return")
+
+class Phase(StrEnum):
+    """The anchor test's phases, in order (gait_state's phase names)."""
+
+    PUSH = "push"
+    RETURN = "return"
 
 
 class AnchorTestShapes:
@@ -52,16 +59,18 @@ class AnchorTestShapes:
         self.foot = n - f  # 0-based module index
         self.anchor: AnchorShape = fit_anchor(geometry, settings, self.width, turn_first=True)
 
-    def level(self, state: str) -> float:
-        return self.settings.anchor_preload if state == PRESS else 0.0
+    def level(self, state: Grip) -> float:
+        """The extra tilt (rad) of the anchor's curve modules: pressed or touching."""
+        return self.settings.anchor_preload if state == Grip.PRESS else 0.0
 
-    def headings(self, state: str) -> np.ndarray:
+    def headings(self, state: Grip) -> np.ndarray:
+        """phi_k of every module (0-based, head first): the free part straight."""
         phi = np.zeros(self.geometry.module_count)
         for j, slope in enumerate(self.anchor.slopes(self.level(state))):
             phi[self.foot + 1 + j] = -slope  # mirrored as the concertina's rear anchor
         return phi
 
-    def q(self, protruded: bool, state: str = PRESS) -> np.ndarray:
+    def q(self, protruded: bool, state: Grip = Grip.PRESS) -> np.ndarray:
         """[rev_1..rev_{N-1}, lin_1..lin_{N-1}] with the free part protruded or not."""
         phi = self.headings(state)
         lin = np.zeros(self.geometry.module_count - 1)
@@ -75,6 +84,7 @@ class AnchorTestShapes:
         return range(self.foot, self.geometry.module_count)
 
     def anchored(self) -> tuple[bool, ...]:
+        """Per module (head first): whether it anchors (the rear f)."""
         return tuple(i in self.rear for i in range(self.geometry.module_count))
 
 
@@ -83,6 +93,6 @@ def keyframes(shapes: AnchorTestShapes):
     touch level (plain), where pressing joints stop at the walls (reach))."""
     ends = (False, True, False)
     frames = [shapes.q(p) for p in ends]
-    touch = [shapes.q(p, TOUCH) for p in ends]
+    touch = [shapes.q(p, Grip.TOUCH) for p in ends]
     mask = shapes.anchored()
-    return frames, list(PHASES), [mask] * len(PHASES), touch, touch
+    return frames, list(names(Phase)), [mask] * len(Phase), touch, touch

@@ -35,8 +35,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from enum import Enum, StrEnum
 
 import numpy as np
+from snake_common.params import AnchorCurve as AnchorCurveKind
 from snake_common.params import join_joints
 
 from snake_gait.curves import (
@@ -51,7 +53,23 @@ from snake_gait.errors import GeometryError
 from snake_gait.geometry import Geometry
 from snake_gait.params import GaitSettings
 
-PRESS, TOUCH, RELEASE = "press", "touch", "release"
+
+class Grip(Enum):
+    """How an anchor's curve modules meet the walls (the tilt level of AnchorShape.slopes)."""
+
+    PRESS = "press"  # tilted gait.anchor_preload beyond the walls: the servos push
+    TOUCH = "touch"  # on the walls exactly
+    RELEASE = "release"  # gait.release_clearance short of them
+
+
+class Phase(StrEnum):
+    """The concertina cycle's phases, in order (gait_state's phase names)."""
+
+    HANDOVER = "handover"
+    PUSH = "push"
+    ANCHOR_FRONT = "anchor_front"
+    RELEASE_REAR = "release_rear"
+    PULL = "pull"
 
 
 @dataclass(frozen=True)
@@ -174,14 +192,15 @@ class ConcertinaShapes:
         return fit_anchor(self.geometry, self.settings, self.width)
 
     # shapes ---------------------------------------------------------------------
-    def level(self, state: str) -> float:
+    def level(self, state: Grip) -> float:
+        """The extra tilt (rad) of the anchor's curve modules for a grip."""
         return {
-            PRESS: self.settings.anchor_preload,
-            TOUCH: 0.0,
-            RELEASE: -self.settings.release_clearance,
+            Grip.PRESS: self.settings.anchor_preload,
+            Grip.TOUCH: 0.0,
+            Grip.RELEASE: -self.settings.release_clearance,
         }[state]
 
-    def headings(self, middle_tilted: bool, front: str, rear: str) -> np.ndarray:
+    def headings(self, middle_tilted: bool, front: Grip, rear: Grip) -> np.ndarray:
         """phi_k of every module (0-based, head first)."""
         lay = self.layout
         phi = np.zeros(lay.module_count)
@@ -204,7 +223,7 @@ class ConcertinaShapes:
             lin[list(self.layout.stroke_joints)] = n * self.geometry.linear_protrusion / (n + 1)
         return lin
 
-    def q(self, middle_tilted: bool, front: str, rear: str) -> np.ndarray:
+    def q(self, middle_tilted: bool, front: Grip, rear: Grip) -> np.ndarray:
         """The joint vector [rev_1..rev_{N-1}, lin_1..lin_{N-1}] of a shape."""
         phi = self.headings(middle_tilted, front, rear)
         return np.array(join_joints(phi[1:] - phi[:-1], self.protrusions(middle_tilted)))
@@ -227,7 +246,7 @@ def fit_anchor(
     lengths = [g.module_length] * count
     reasons = []
     choices = rise_preference(count, modules_per_rise(g.pipe_width, g.module_length))
-    if s.anchor_curve != "triangular":
+    if s.anchor_curve != AnchorCurveKind.TRIANGULAR:
         choices = choices[:1]  # only the triangle's frequency follows the modules
     for per_rise in choices:
         try:
@@ -270,10 +289,10 @@ def _worst_joint(shape: AnchorShape, settings: GaitSettings) -> float:
 
 # (name, middle tilted at the end, front state, rear state, anchored front, anchored rear)
 CYCLE = (
-    ("handover", True, RELEASE, PRESS, True, True),
-    ("push", False, RELEASE, PRESS, False, True),
-    ("anchor_front", False, PRESS, PRESS, True, True),
-    ("release_rear", False, PRESS, RELEASE, True, False),
-    ("pull", True, PRESS, RELEASE, True, False),
+    (Phase.HANDOVER, True, Grip.RELEASE, Grip.PRESS, True, True),
+    (Phase.PUSH, False, Grip.RELEASE, Grip.PRESS, False, True),
+    (Phase.ANCHOR_FRONT, False, Grip.PRESS, Grip.PRESS, True, True),
+    (Phase.RELEASE_REAR, False, Grip.PRESS, Grip.RELEASE, True, False),
+    (Phase.PULL, True, Grip.PRESS, Grip.RELEASE, True, False),
 )
-START = (True, PRESS, RELEASE)  # the cycle starts (and ends) where "pull" ends
+START = (True, Grip.PRESS, Grip.RELEASE)  # the cycle starts (and ends) where Phase.PULL ends

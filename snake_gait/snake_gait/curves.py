@@ -63,11 +63,11 @@ class AnchorCurve:
             raise GeometryError(
                 f"anchor curve needs D > 0 and P > 0, got D = {self.width}, P = {self.rise}"
             )
-        if self.kind == "triangular" and self.terms < 1:
+        if self.kind == AnchorCurveKind.TRIANGULAR and self.terms < 1:
             raise GeometryError(f"triangular curve needs at least 1 term, got {self.terms}")
-        if self.kind == "cycloid" and not 0.0 < self.ratio <= 1.5:
+        if self.kind == AnchorCurveKind.CYCLOID and not 0.0 < self.ratio <= 1.5:
             raise GeometryError(f"cycloid ratio d/r = {self.ratio} must be in (0, 1.5]")
-        if self.kind == "gaussian" and not 0.05 <= self.spread / self.rise <= 2.0:
+        if self.kind == AnchorCurveKind.GAUSSIAN and not 0.05 <= self.spread / self.rise <= 2.0:
             raise GeometryError(
                 f"gaussian spread c = {self.spread:.4g} m must lie between 0.05 and 2 times "
                 f"its shift b = {self.rise:.4g} m"
@@ -77,14 +77,14 @@ class AnchorCurve:
         """(s, y) points, shape (len(u), 2)."""
         u = np.atleast_1d(np.asarray(u, float))
         half = self.width / 2.0
-        if self.kind == "triangular":
+        if self.kind == AnchorCurveKind.TRIANGULAR:
             z = math.pi * u / self.rise - math.pi / 2.0
             k = 2 * np.arange(self.terms) + 1
             signs = (-1.0) ** np.arange(self.terms)
             series = np.sin(np.outer(z, k)) @ (signs / k**2)
             peak = float(np.sum(1.0 / k**2))
             return np.column_stack([u, half * series / peak])
-        if self.kind == "cycloid":
+        if self.kind == AnchorCurveKind.CYCLOID:
             s = self.rise * (u - self.ratio * np.sin(u)) / math.pi
             return np.column_stack([s, -half * np.cos(u)])
         c = self.spread
@@ -96,11 +96,11 @@ class AnchorCurve:
     @property
     def peak_parameter(self) -> float:
         """u of the rise's end on the far wall (s = P, y = +D/2)."""
-        return math.pi if self.kind == "cycloid" else self.rise
+        return math.pi if self.kind == AnchorCurveKind.CYCLOID else self.rise
 
     def parameter_span(self, along: float) -> float:
         """A parameter value whose point lies beyond `along` metres of pipe."""
-        if self.kind == "cycloid":
+        if self.kind == AnchorCurveKind.CYCLOID:
             return math.pi * (along / self.rise + 2.0 * self.ratio + 1.0)
         return along + self.rise
 
@@ -281,9 +281,9 @@ def anchor_curve(
     Only the triangular curve's frequency follows the module (w = pi / P, P from
     per_rise modules of length L); the cycloid's rise is pi r with r = D / (2 d/r)
     and the Gaussian's is its shift b, whatever the modules that are fitted to them."""
-    if kind == "triangular":
+    if kind == AnchorCurveKind.TRIANGULAR:
         return curve_for_modules(kind, width, module_length, per_rise, terms=shape.triangular_terms)
-    if kind == "cycloid":
+    if kind == AnchorCurveKind.CYCLOID:
         # CurveShape holds d/r within gait.curve.cycloid_ratio's range, never 0.
         r = 0.5 * width / shape.cycloid_ratio
         return AnchorCurve(kind, width, math.pi * r, ratio=shape.cycloid_ratio)

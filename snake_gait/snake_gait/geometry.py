@@ -200,7 +200,7 @@ class Geometry:
         )
 
     def _clearance_words(self, width: float) -> str:
-        if self.pipe_shape == "rectangular":
+        if self.pipe_shape == PipeShape.RECTANGULAR:
             return f"D = d - w = {self.pipe_width:.6g} - {self.module_width:.6g} = {width:.6g} m"
         return (
             f"D = {width:.6g} m (w = {self.module_width:.6g} m, h = {self.module_height:.6g} m "

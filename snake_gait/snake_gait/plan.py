@@ -171,8 +171,8 @@ def build_plan(
         join_joints(np.full(n_joints, revolute_speed), np.full(n_joints, linear_speed))
     )
     extra: dict[str, Any] = {}
-    if settings.pattern in ("concertina", "anchor_test"):
-        if settings.pattern == "concertina":
+    if settings.pattern in (GaitPattern.CONCERTINA, GaitPattern.ANCHOR_TEST):
+        if settings.pattern == GaitPattern.CONCERTINA:
             shapes = concertina.ConcertinaShapes(geometry, settings)
             keyframes, names, masks, plain, reach = _concertina_keyframes(shapes)
             distance = shapes.cycle_gain()
@@ -188,7 +188,7 @@ def build_plan(
             "anchor": shapes.anchor,
             "anchor_roles": groups,
         }
-    elif settings.pattern == "rectilinear":
+    elif settings.pattern == GaitPattern.RECTILINEAR:
         keyframes, names, masks = rectilinear.keyframes(geometry)
         plain = reach = keyframes
         distance = geometry.linear_protrusion
@@ -234,10 +234,12 @@ def _concertina_keyframes(shapes: concertina.ConcertinaShapes):
         (tilted, front, rear) for _, tilted, front, rear, *_ in concertina.CYCLE
     ]
     keyframes = [shapes.q(*state) for state in states]
-    plain = [shapes.q(tilted, concertina.TOUCH, concertina.TOUCH) for tilted, _, _ in states]
-    touch = {concertina.PRESS: concertina.TOUCH}
+    plain = [
+        shapes.q(tilted, concertina.Grip.TOUCH, concertina.Grip.TOUCH) for tilted, _, _ in states
+    ]
+    touch = {concertina.Grip.PRESS: concertina.Grip.TOUCH}
     reach = [shapes.q(tilted, touch.get(f, f), touch.get(r, r)) for tilted, f, r in states]
-    names = [row[0] for row in concertina.CYCLE]
+    names = [row[0].value for row in concertina.CYCLE]
     masks = [lay.mask(row[4], row[5]) for row in concertina.CYCLE]
     return keyframes, names, masks, plain, reach
 
