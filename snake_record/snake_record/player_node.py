@@ -28,7 +28,7 @@ from snake_record.conversions import declare_string_arrays, message_class, qos_t
 from snake_record.errors import BagConfigError, BagError
 from snake_record.node_support import logger, run_node
 from snake_record.playback import PlaybackClock, parse_remaps
-from snake_record.qos import adapt_offer_to_recorded_offers
+from snake_record.qos import Durability, adapt_offer_to_recorded_offers
 from snake_record.selection import TopicSelection
 
 NAME = "player"
@@ -108,7 +108,7 @@ class PlayerNode(Node):
             if not self.selection.wants(info.name):
                 continue
             qos = adapt_offer_to_recorded_offers(info.offered_qos_profiles)
-            if qos.durability != "transient_local":
+            if qos.durability != Durability.TRANSIENT_LOCAL:
                 qos = replace(qos, depth=self.params["player.queue_depth"])
             target = self.remaps.get(info.name, info.name)
             try:

@@ -8,62 +8,107 @@ string. Infinite durations are RMW_DURATION_INFINITE = 2**63 - 1 ns = {922337203
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from enum import StrEnum
 
 import yaml
+from snake_common.params import names
 
 from snake_record.errors import BagReadError
 
 INFINITE_NS = 2**63 - 1
 DEFAULT_DEPTH = 10  # rmw_qos_profile_default.depth, rosbag2's default history
 
-HISTORY = ("system_default", "keep_last", "keep_all", "unknown")
-RELIABILITY = ("system_default", "reliable", "best_effort", "unknown", "best_available")
-DURABILITY = ("system_default", "transient_local", "volatile", "unknown", "best_available")
-LIVELINESS = (
-    "system_default",
-    "automatic",
-    "deprecated",
-    "manual_by_topic",
-    "unknown",
-    "best_available",
-)
+
+# rmw's policy names, in the order of rosbag2's integer enums (metadata version <= 8),
+# which from_dict indexes; the values are what version 9 writes.
+class History(StrEnum):
+    """QoS history policy."""
+
+    SYSTEM_DEFAULT = "system_default"
+    KEEP_LAST = "keep_last"
+    KEEP_ALL = "keep_all"
+    UNKNOWN = "unknown"
+
+
+class Reliability(StrEnum):
+    """QoS reliability policy."""
+
+    SYSTEM_DEFAULT = "system_default"
+    RELIABLE = "reliable"
+    BEST_EFFORT = "best_effort"
+    UNKNOWN = "unknown"
+    BEST_AVAILABLE = "best_available"
+
+
+class Durability(StrEnum):
+    """QoS durability policy."""
+
+    SYSTEM_DEFAULT = "system_default"
+    TRANSIENT_LOCAL = "transient_local"
+    VOLATILE = "volatile"
+    UNKNOWN = "unknown"
+    BEST_AVAILABLE = "best_available"
+
+
+class Liveliness(StrEnum):
+    """QoS liveliness policy."""
+
+    SYSTEM_DEFAULT = "system_default"
+    AUTOMATIC = "automatic"
+    DEPRECATED = "deprecated"
+    MANUAL_BY_TOPIC = "manual_by_topic"
+    UNKNOWN = "unknown"
+    BEST_AVAILABLE = "best_available"
+
+
+HISTORY = names(History)
+RELIABILITY = names(Reliability)
+DURABILITY = names(Durability)
+LIVELINESS = names(Liveliness)
 
 
 @dataclass(frozen=True)
 class Qos:
-    """One QoS profile; policy values are rmw's lower-case names, durations integer ns."""
+    """One QoS profile; policies are given as rmw's lower-case names or members (and
+    held as members), durations in integer ns."""
 
-    history: str = "keep_last"
+    history: History = History.KEEP_LAST
     depth: int = DEFAULT_DEPTH
-    reliability: str = "reliable"
-    durability: str = "volatile"
+    reliability: Reliability = Reliability.RELIABLE
+    durability: Durability = Durability.VOLATILE
     deadline_ns: int = 0
     lifespan_ns: int = 0
-    liveliness: str = "system_default"
+    liveliness: Liveliness = Liveliness.SYSTEM_DEFAULT
     liveliness_lease_duration_ns: int = 0
     avoid_ros_namespace_conventions: bool = False
 
     def __post_init__(self):
-        for value, allowed in (
-            (self.history, HISTORY),
-            (self.reliability, RELIABILITY),
-            (self.durability, DURABILITY),
-            (self.liveliness, LIVELINESS),
-        ):
-            if value not in allowed:
-                raise ValueError(f"QoS policy {value!r} is not one of {allowed}")
+        policies = (
+            ("history", History),
+            ("reliability", Reliability),
+            ("durability", Durability),
+            ("liveliness", Liveliness),
+        )
+        for name, allowed in policies:
+            if getattr(self, name) not in names(allowed):
+                raise ValueError(
+                    f"QoS policy {getattr(self, name)!r} is not one of {names(allowed)}"
+                )
         if self.depth < 0:
             raise ValueError(f"QoS depth {self.depth} < 0")
+        for name, allowed in policies:  # members, whether given as members or names
+            object.__setattr__(self, name, allowed(getattr(self, name)))
 
     def to_dict(self) -> dict:
+        """The version 9 metadata entry (plain strings, so yaml.safe_dump takes it)."""
         return {
-            "history": self.history,
+            "history": self.history.value,
             "depth": self.depth,
-            "reliability": self.reliability,
-            "durability": self.durability,
+            "reliability": self.reliability.value,
+            "durability": self.durability.value,
             "deadline": _duration(self.deadline_ns),
             "lifespan": _duration(self.lifespan_ns),
-            "liveliness": self.liveliness,
+            "liveliness": self.liveliness.value,
             "liveliness_lease_duration": _duration(self.liveliness_lease_duration_ns),
             "avoid_ros_namespace_conventions": self.avoid_ros_namespace_conventions,
         }
@@ -102,11 +147,11 @@ def _ns(data: dict) -> int:
     return ns
 
 
-def _policy(value, names: tuple[str, ...]) -> str:
+def _policy(value, allowed: tuple[str, ...]) -> str:
     if isinstance(value, int):
-        return names[value] if 0 <= value < len(names) else "unknown"
+        return allowed[value] if 0 <= value < len(allowed) else "unknown"
     value = str(value).lower()
-    if value not in names:
+    if value not in allowed:
         raise ValueError(f"unknown policy {value!r}")
     return value
 
@@ -141,11 +186,27 @@ def adapt_request_to_offers(offers: list[Qos]) -> Qos:
     """
     if not offers:
         return Qos()
-    reliable = all(o.reliability == "reliable" for o in offers)
-    latched = all(o.durability == "transient_local" for o in offers)
+    reliable = all(o.reliability == Reliability.RELIABLE for o in offers)
+    latched = all(o.durability == Durability.TRANSIENT_LOCAL for o in offers)
     return Qos(
-        reliability="reliable" if reliable else "best_effort",
-        durability="transient_local" if latched else "volatile",
+        reliability=Reliability.RELIABLE if reliable else Reliability.BEST_EFFORT,
+        durability=Durability.TRANSIENT_LOCAL if latched else Durability.VOLATILE,
+    )
+
+
+def compatible(request: Qos, offer: Qos) -> bool:
+    """Whether a publisher's offer reaches a subscription's request: not when a reliable
+    request meets a best-effort offer, or a transient-local one a volatile offer (the
+    pairs the recorder warns about; DDS matches neither)."""
+    return not (
+        (
+            request.reliability == Reliability.RELIABLE
+            and offer.reliability == Reliability.BEST_EFFORT
+        )
+        or (
+            request.durability == Durability.TRANSIENT_LOCAL
+            and offer.durability == Durability.VOLATILE
+        )
     )
 
 
@@ -169,5 +230,5 @@ def adapt_offer_to_recorded_offers(profiles: list[Qos]) -> Qos:
         )
 
     if all(key(p) == key(ref) for p in profiles):
-        return replace(ref, history="keep_last", depth=DEFAULT_DEPTH)
+        return replace(ref, history=History.KEEP_LAST, depth=DEFAULT_DEPTH)
     return Qos()

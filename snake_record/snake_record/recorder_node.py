@@ -40,7 +40,7 @@ from snake_record.conversions import (
 )
 from snake_record.errors import BagConfigError, BagError, BagWriteError
 from snake_record.node_support import logger, run_node
-from snake_record.qos import adapt_request_to_offers
+from snake_record.qos import adapt_request_to_offers, compatible
 from snake_record.recorder_settings import ARRAYS, SPECS, default_bag_name, parse_custom_data
 from snake_record.schema import DefinitionSource
 from snake_record.selection import TopicSelection, named_topics
@@ -286,9 +286,7 @@ class RecorderNode(Node):
         request = self.session.topics[topic].request
         for info in self.get_publishers_info_by_topic(topic):
             offer = qos_from_rclpy(info.qos_profile)
-            if (request.reliability == "reliable" and offer.reliability == "best_effort") or (
-                request.durability == "transient_local" and offer.durability == "volatile"
-            ):
+            if not compatible(request, offer):
                 self.log().warning(
                     f"publisher {info.node_namespace}/{info.node_name} on {topic} offers "
                     f"{offer.reliability}/{offer.durability}, incompatible with the recording "

@@ -197,3 +197,32 @@ def test_sequence_gaps_restart_with_a_new_publisher():
     assert gaps.observe(3) == 1 and gaps.lost == 3
     gaps.restart()
     assert gaps.observe(10) == 0 and gaps.lost == 3
+
+
+@pytest.mark.parametrize(
+    ("request_policies", "offer_policies", "matches"),
+    [
+        (("reliable", "volatile"), ("reliable", "volatile"), True),
+        (("best_effort", "volatile"), ("reliable", "transient_local"), True),  # offer stricter
+        (("reliable", "volatile"), ("best_effort", "volatile"), False),
+        (("best_effort", "transient_local"), ("best_effort", "volatile"), False),
+    ],
+)
+def test_an_offer_reaches_a_request_unless_it_is_less_strict(
+    request_policies, offer_policies, matches
+):
+    from snake_record.qos import compatible
+
+    request = Qos(reliability=request_policies[0], durability=request_policies[1])
+    offer = Qos(reliability=offer_policies[0], durability=offer_policies[1])
+    assert compatible(request, offer) is matches
+
+
+def test_policies_given_as_names_are_held_as_members_and_written_as_plain_strings():
+    from snake_record.qos import Reliability
+
+    qos = Qos(reliability="best_effort")
+    assert qos.reliability is Reliability.BEST_EFFORT and qos == Qos(
+        reliability=Reliability.BEST_EFFORT
+    )
+    assert type(qos.to_dict()["reliability"]) is str  # yaml.safe_dump refuses str subclasses
