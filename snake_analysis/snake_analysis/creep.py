@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.stats import t as student_t
+from snake_common.params import FrictionModel
 
 from snake_common import friction_laws as laws
 
@@ -154,7 +155,7 @@ def law_at_rest(best) -> tuple[float, float, np.ndarray]:
     names = list(best.params)
     mu0 = float(laws.dry(best.model, 0.0, best.params))
     mu_v = float(laws.viscous(best.model, best.params))
-    which = ("mu_static" if best.model == "stribeck" else "mu_coulomb",
+    which = ("mu_static" if best.model == FrictionModel.STRIBECK else "mu_coulomb",
              "mu_viscous" if mu_v > 0 or "mu_viscous" in names else None)  # fmt: skip
     cov = np.zeros((2, 2))
     for i, a in enumerate(which):

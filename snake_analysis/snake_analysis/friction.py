@@ -42,7 +42,7 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.stats import chi2
 from scipy.stats import t as student_t
-from snake_common.params import FRICTION, names
+from snake_common.params import FRICTION, FrictionModel, names
 
 from snake_common import friction_laws as laws
 
@@ -192,7 +192,7 @@ def _initial(model: str, v: np.ndarray, g: np.ndarray, stick_velocity: float) ->
         "stribeck_velocity": float(max(np.quantile(speed, 0.2), 1e-5)),
         "stribeck_exponent": 2.0,
     }
-    if model == "stiction":
+    if model == FrictionModel.STICTION:
         band = speed < stick_velocity
         start["mu_static"] = float(a[band].mean()) if band.any() else level
     return [start[name] for name in PARAMS[model]]
@@ -249,7 +249,7 @@ def fit(
 
     best = None
     starts = [x0]
-    if model == "stribeck":
+    if model == FrictionModel.STRIBECK:
         # The exponential term has local minima; a few starts over v_s and k.
         speed = np.abs(v)
         for q in (0.05, 0.5):

@@ -23,6 +23,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from snake_common.params import FrictionModel
 
 from snake_sim.friction import FrictionLaw
 
@@ -79,7 +80,7 @@ def solve_balance(
     left = base + (rest * mu0[None, :] * law.backward_scale).sum(axis=1)  # g(b-)
     g = lambda x: sliding_sum(np.array([x]))[0]  # noqa: E731
     # Coulomb and viscous terms make g linear between breakpoints: the secant is exact.
-    linear = law.model != "stribeck"
+    linear = law.model != FrictionModel.STRIBECK
     for a, b, ga, gb in zip(points[:-1], points[1:], right[:-1], left[1:], strict=True):
         if ga * gb < 0:
             if linear:

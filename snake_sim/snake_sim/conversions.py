@@ -10,7 +10,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState, Range
 from snake_common.diagnostics import diagnostics_msg as diagnostics_msg_of
 from snake_common.health import Health, Level
-from snake_common.params import split_joints
+from snake_common.params import PipeShape, split_joints
 from snake_common.stamps import NS_PER_S, split_nanoseconds
 from snake_common.stamps import seconds as seconds  # the node reads stamps through here
 from std_msgs.msg import ColorRGBA, Header
@@ -158,7 +158,7 @@ def markers_msg(snap: Snapshot, cfg: SimConfig, stamp: Time) -> MarkerArray:
     pipe = Marker(header=header, ns="pipe", id=0, action=Marker.ADD)
     pipe.color = _color(0.6, 0.6, 0.6, 0.25)
     half = 0.5 * cfg.pipe.diameter
-    if cfg.pipe.shape == "circular":
+    if cfg.pipe.shape == PipeShape.CIRCULAR:
         pipe.type = Marker.CYLINDER
         pipe.pose.position = Point(x=0.5 * (x0 + x1), y=0.0, z=half)
         pipe.pose.orientation = Quaternion(y=math.sin(math.pi / 4), w=math.cos(math.pi / 4))

@@ -14,12 +14,13 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
-from snake_common.params import lookup
+from snake_common.params import FrictionModel, lookup
 
 from snake_common import friction_laws as laws
 from snake_sim.errors import ConfigError
 
 MODELS = laws.MODELS
+WITH_STATIC = frozenset({FrictionModel.STICTION, FrictionModel.STRIBECK})  # eq. (4): mu_static
 
 
 @dataclass(frozen=True)
@@ -40,9 +41,9 @@ class FrictionLaw:
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0:
                 raise ConfigError(f"friction {name} must be finite and >= 0, got {value}")
-        if self.model in ("stiction", "stribeck") and self.mu_static < self.mu_coulomb:
+        if self.model in WITH_STATIC and self.mu_static < self.mu_coulomb:
             raise ConfigError("friction mu_static must be >= mu_coulomb for stiction/stribeck")
-        if self.model == "stribeck" and not (
+        if self.model == FrictionModel.STRIBECK and not (
             self.stribeck_velocity > 0 and self.stribeck_exponent > 0
         ):
             raise ConfigError("stribeck_velocity and stribeck_exponent must be > 0")
@@ -63,7 +64,7 @@ class FrictionLaw:
 
     def static_coefficient(self) -> float:
         """mu at v = 0: eq. (4) for stiction/Stribeck, the Coulomb set of eq. (5) otherwise."""
-        return self.mu_static if self.model in ("stiction", "stribeck") else self.mu_coulomb
+        return self.mu_static if self.model in WITH_STATIC else self.mu_coulomb
 
     def sliding_coefficient(self, speed: np.ndarray) -> np.ndarray:
         """|F_f| / F_N while sliding at speed = |v| > 0 (eq. 5, 5+7, 4+5+7, 8), without

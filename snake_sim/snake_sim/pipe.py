@@ -28,7 +28,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from snake_common.params import names
+from snake_common.params import PipeShape, names
 
 from snake_common import pipe_geometry
 from snake_sim.errors import ConfigError
@@ -64,7 +64,7 @@ class Pipe:
     @property
     def rolls(self) -> bool:
         """The modules roll on their lower corners (tube.py) instead of the wedge below."""
-        return self.shape == "circular" and self.tube_model == TubeModel.ROLL
+        return self.shape == PipeShape.CIRCULAR and self.tube_model == TubeModel.ROLL
 
     @property
     def section(self) -> Section:
@@ -94,7 +94,7 @@ class Pipe:
 
     @property
     def fits(self) -> bool:
-        if self.shape == "rectangular":
+        if self.shape == PipeShape.RECTANGULAR:
             return self.module_width < self.diameter
         r, half_w = self.radius, 0.5 * self.module_width
         top = self.support_height + self.module_height - r  # top corners above the axis
@@ -110,14 +110,14 @@ class Pipe:
     @property
     def wall_incline(self) -> float:
         """beta: wall normal above horizontal at the contact (0 for flat walls)."""
-        if self.shape == "rectangular":
+        if self.shape == PipeShape.RECTANGULAR:
             return 0.0
         return math.asin(max(-1.0, min(1.0, (self.radius - self.contact_height) / self.radius)))
 
     @property
     def support_factor(self) -> float:
         """Sum of support normals per unit of supported load (1/cos gamma in the tube)."""
-        if self.shape == "rectangular":
+        if self.shape == PipeShape.RECTANGULAR:
             return 1.0
         return 1.0 / math.cos(math.asin(min(1.0, self.module_width / self.diameter)))
 
