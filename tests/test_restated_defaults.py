@@ -12,6 +12,15 @@ forms a restated default takes:
 - a tuple or list spelling out the members of a closed set of snake_common.params
   (`("dry", "oil", "lubricant")`): names(Surface) instead;
 - a (min, max) pair of a parameter's range written out beside its name.
+
+test_no_module_writes_a_closed_set_as_bare_strings reads the same modules for a
+closed set of our own written as strings at module level, where an Enum belongs:
+`PRESS, TOUCH, RELEASE = "press", "touch", "release"`, `PHASES = ("push",
+"return")`, or a run of `NAME = "word"` constants. A word is a lower-case
+identifier, so a tuple of topic paths, file names or messages is not one.
+Function-level `x in ("a", "b")` tests are not scanned: they mostly check
+foreign input (a control request's keys, YAML words), and an Enum there would
+be a restatement of its own.
 """
 
 from __future__ import annotations
@@ -19,6 +28,7 @@ from __future__ import annotations
 import ast
 import enum
 import math
+import re
 from pathlib import Path
 
 import pytest
@@ -59,6 +69,18 @@ DELIBERATE = {
     ("snake_analysis/experiments.py", "pipe.surface"): "the calibration's surface, mu = 0",
     ("snake_analysis/cli.py", "pipe.slope_deg"): "the paper's rectilinear runs: a level pipe",
 }
+
+
+# Module-level string sets that are not closed sets of ours: vocabularies of a
+# foreign format or names of things outside the stack's choice.
+FOREIGN_WORDS = {
+    ("snake_analysis/conversions.py", "TOPICS"): "topic names (docs/design.md), not a choice",
+    ("snake_common/node_args.py", "_YAML_WORDS"): "YAML 1.1's special scalars",
+    ("snake_record/schema.py", "_PRIMITIVES"): "the ROS IDL's primitive type names",
+    ("snake_sim/blas.py", "_SETTERS"): "C symbols of the OpenBLAS builds",
+    ("snake_sim/conversions.py", "FRAME"): "tf frame ids of the messages",
+}
+WORD = re.compile(r"[a-z][a-z0-9_]*\Z")
 
 
 def sources():
@@ -160,6 +182,101 @@ def test_the_scan_lets_overrides_and_subsets_through():
         'value = lookup(values, "pipe.surface")\n'
     )
     assert restatements("x.py", ast.parse(snippet)) == []
+
+
+def _words(node) -> list[str] | None:
+    """The strings of a literal tuple, list or set (or frozenset/set/tuple of one) of two
+    or more words; None if it is anything else."""
+    if (
+        isinstance(node, ast.Call)
+        and isinstance(node.func, ast.Name)
+        and node.func.id in ("frozenset", "set", "tuple")
+        and node.args
+    ):
+        node = node.args[0]
+    if not (isinstance(node, ast.Tuple | ast.List | ast.Set) and len(node.elts) >= 2):
+        return None
+    values = [_constant(e) for e in node.elts]
+    return values if all(isinstance(v, str) and WORD.match(v) for v in values) else None
+
+
+def bare_closed_sets(name: str, tree: ast.Module) -> list[str]:
+    """Module-level closed sets written as strings: unpacked, as a named collection, or
+    as a run of two or more consecutive `NAME = "word"` constants."""
+    found, run = [], []
+
+    def end_run():
+        first = run[0] if run else None
+        if len(run) >= 2 and (name, first[1]) not in FOREIGN_WORDS:
+            found.append(f"{name}:{first[0]}: {', '.join(n for _, n in run)}: an Enum")
+        run.clear()
+
+    for node in tree.body:
+        target = (
+            node.targets[0] if isinstance(node, ast.Assign) and len(node.targets) == 1 else None
+        )
+        if isinstance(target, ast.Tuple) and _words(node.value):
+            found.append(f"{name}:{node.lineno}: {ast.unparse(target)}: an Enum")
+        elif isinstance(target, ast.Name) and target.id.isupper() and _words(node.value):
+            if (name, target.id) not in FOREIGN_WORDS:
+                found.append(f"{name}:{node.lineno}: {target.id}: an Enum (names() of it)")
+        elif (
+            isinstance(target, ast.Name)
+            and target.id.isupper()
+            and isinstance(_constant(node.value), str)
+            and WORD.match(_constant(node.value))
+        ):
+            run.append((node.lineno, target.id))
+            continue
+        end_run()
+    end_run()
+    return found
+
+
+@pytest.mark.parametrize(("name", "path"), SOURCES, ids=[name for name, _ in SOURCES])
+def test_no_module_writes_a_closed_set_as_bare_strings(name, path):
+    found = bare_closed_sets(name, ast.parse(path.read_text()))
+    assert not found, "\n".join(found)
+
+
+@pytest.mark.parametrize(
+    "snippet",
+    [
+        'PRESS, TOUCH, RELEASE = "press", "touch", "release"',
+        'PHASES = ("push", "return")',
+        'HISTORY = frozenset({"keep_last", "keep_all"})',
+        'COUPLED = "coupled"\nDECOUPLED = "decoupled"',
+    ],
+)
+def test_the_closed_set_scan_finds_each_form(snippet):
+    assert bare_closed_sets("x.py", ast.parse(snippet))
+
+
+def test_the_closed_set_scan_lets_single_names_paths_and_listed_vocabularies_through():
+    snippet = (
+        'FRAME = "pipe"\n'  # one name is no set
+        "DEPTH = 10\n"
+        'TOPICS = ("/snake/joint_states", "/clock")\n'  # paths, not words
+        'MESSAGES = ("no bag", "not yaml")\n'
+        'class Grip(StrEnum):\n    PRESS = "press"\n    TOUCH = "touch"\n'  # the Enum itself
+    )
+    assert bare_closed_sets("x.py", ast.parse(snippet)) == []
+    listed = 'FRAME = "pipe"\nSENSOR_FRAME = "head_range"'
+    assert bare_closed_sets("snake_sim/conversions.py", ast.parse(listed)) == []
+
+
+def test_every_foreign_vocabulary_listed_is_still_there():
+    """An entry whose module no longer has the name would let a new set through unseen."""
+    by_name = dict(SOURCES)
+    for module, constant in FOREIGN_WORDS:
+        names_ = {
+            t.id
+            for node in ast.parse(by_name[module].read_text()).body
+            if isinstance(node, ast.Assign)
+            for t in node.targets
+            if isinstance(t, ast.Name)
+        }
+        assert constant in names_, f"{module} has no {constant}"
 
 
 def test_every_parameter_has_one_table():
