@@ -75,6 +75,8 @@ def _base(kind: str, recordings: Sequence[Recording]) -> dict:
 
 
 def analyse_locomotion(recordings: Sequence[Recording], out: Path) -> dict:
+    """The locomotion experiment's summary and figures from one bag: advance per cycle against
+    the prediction."""
     if len(recordings) != 1:
         raise RecordingError("locomotion analyses one bag")
     rec = recordings[0]
@@ -301,6 +303,8 @@ def _friction_samples(recordings: Sequence[Recording], out: Path, criterion: str
 
 
 def analyse_rectilinear(recordings: Sequence[Recording], out: Path) -> dict:
+    """The rectilinear experiment's summary and figures: one bag per surface, travel against the
+    ideal."""
     summary = _base("rectilinear", recordings)
     runs, curves, ideal = [], {}, {}
     for rec in recordings:
@@ -417,6 +421,8 @@ def analyse_stability(
 
 
 def analyse(kind: str, recordings: Sequence[Recording], out: Path, **kw) -> dict:
+    """Run the analysis of `kind` on recordings, write its figures and summary under out; return
+    the summary."""
     if kind not in KINDS:
         raise ValueError(f"unknown analysis {kind!r} (one of {', '.join(KINDS)})")
     if not recordings:

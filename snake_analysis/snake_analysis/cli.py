@@ -33,7 +33,7 @@ KINDS = analyses.KINDS
 
 
 class UsageError(ValueError):
-    pass
+    """A command line the CLI refuses (exit status EXIT_USAGE)."""
 
 
 def _floats(text: str) -> list[float]:
@@ -55,6 +55,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def experiment_parser() -> argparse.ArgumentParser:
+    """The argument parser of snake-experiment."""
     p = _Parser(
         prog="snake-experiment",
         description="Run one of the paper's experiments through the node graph, record, analyse.",
@@ -95,6 +96,7 @@ def experiment_parser() -> argparse.ArgumentParser:
 
 
 def analyze_parser() -> argparse.ArgumentParser:
+    """The argument parser of snake-analyze."""
     p = _Parser(prog="snake-analyze", description="Analyse recorded bags (simulation or robot).")
     p.add_argument("kind", choices=KINDS)
     p.add_argument("bags", nargs="+", type=Path, metavar="BAG")
@@ -181,6 +183,7 @@ SWEPT = {
 
 
 def build_runs(args, params: dict, progress: Progress) -> list[RunSpec]:
+    """The runs (bag name, parameters, drive) of an experiment kind for the parsed arguments."""
     kind = args.kind
     timeout = args.timeout
     for name, flag in SWEPT.get(kind, {}).items():
@@ -367,6 +370,7 @@ def _on_sigterm(signum, frame):
 
 
 def experiment_main(argv: Sequence[str] | None = None) -> int:
+    """snake-experiment: run an experiment's graphs, record, analyse; return the exit status."""
     args = experiment_parser().parse_args(argv)
     prog = "snake-experiment"
     if threading.current_thread() is threading.main_thread():
@@ -431,6 +435,7 @@ def experiment_main(argv: Sequence[str] | None = None) -> int:
 
 
 def analyze_main(argv: Sequence[str] | None = None) -> int:
+    """snake-analyze: analyse recorded bags; return the exit status."""
     args = analyze_parser().parse_args(argv)
     prog = "snake-analyze"
     out = args.out or args.bags[0].resolve().parent
@@ -457,8 +462,10 @@ def analyze_main(argv: Sequence[str] | None = None) -> int:
 
 
 def experiment_entry() -> None:
+    """Console entry point of snake-experiment."""
     sys.exit(experiment_main())
 
 
 def analyze_entry() -> None:
+    """Console entry point of snake-analyze."""
     sys.exit(analyze_main())

@@ -39,6 +39,8 @@ class CreepError(ValueError):
 
 @dataclass(frozen=True)
 class Velocity:
+    """A mean velocity with its standard error and effective degrees of freedom."""
+
     value: float  # m/s, along +x
     stderr: float
     dof: float  # effective degrees of freedom
@@ -71,6 +73,8 @@ def creep_velocity(t, position, trim: float = TRIM) -> Velocity:
 
 @dataclass(frozen=True)
 class CreepEstimate:
+    """The creep speed a friction law predicts on a slope, against the measured velocity."""
+
     velocity: Velocity  # of the robot along +x
     slope_deg: float
     mu0: float  # g_dry(0+) of the fitted law
@@ -80,6 +84,7 @@ class CreepEstimate:
 
     @property
     def load_ratio(self) -> float:
+        """tan(slope): the downhill force over the normal force."""
         return math.tan(math.radians(self.slope_deg))
 
     @property
@@ -88,6 +93,7 @@ class CreepEstimate:
         return -math.copysign(1.0, self.slope_deg) * self.velocity.value
 
     def interval(self, level: float = 0.95) -> tuple[float, float]:
+        """The confidence interval of the creep width at a level (Student t)."""
         q = float(student_t.ppf(0.5 + level / 2.0, max(self.velocity.dof, 1.0)))
         return self.width - q * self.stderr, self.width + q * self.stderr
 
@@ -97,6 +103,7 @@ class CreepEstimate:
         return self.interval()[0] > 0.0
 
     def to_dict(self) -> dict:
+        """The estimate as the summary's JSON entry."""
         lo, hi = self.interval()
         return {
             "creep_width_m_s": self.width,

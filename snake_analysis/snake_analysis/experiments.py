@@ -71,6 +71,7 @@ class Segment:
 
     @property
     def duration(self) -> float:
+        """Seconds the segment takes at its speed."""
         return abs(self.end - self.start) / self.speed
 
 
@@ -89,6 +90,7 @@ class FrictionProfile:
         rest_s: float = 0.2,
         max_segment_s: float = 4.0,
     ):
+        """Segments sweeping the stroke at each speed, rests between them."""
         if not speeds_m_s:
             raise ValueError("no friction speeds")
         if any(not (s > 0 and math.isfinite(s)) for s in speeds_m_s):
@@ -104,6 +106,7 @@ class FrictionProfile:
 
     @property
     def duration(self) -> float:
+        """Seconds the whole profile takes, rests included."""
         return self.rest_s + sum(s.duration + self.rest_s for s in self.segments)
 
     def position(self, t: float) -> float:
@@ -126,11 +129,14 @@ class FrictionProfile:
         return pos
 
     def positions(self, t: np.ndarray) -> np.ndarray:
+        """The profile's position at each time of t."""
         return np.array([self.position(float(x)) for x in np.asarray(t).ravel()])
 
 
 @dataclass(frozen=True)
 class Condition:
+    """One condition of the stability sweep: pipe shape, slope, supply voltage, anchoring curve."""
+
     pipe: str
     slope_deg: float
     voltage: float
@@ -138,9 +144,11 @@ class Condition:
 
     @property
     def name(self) -> str:
+        """The condition's bag name: pipe, slope, voltage, curve."""
         return f"{self.pipe}_{self.slope_deg:g}deg_{self.voltage:g}V_{self.curve}"
 
     def params(self) -> dict:
+        """The parameters that set this condition for every node."""
         return {
             "pipe.shape": self.pipe,
             "pipe.slope_deg": float(self.slope_deg),
@@ -152,6 +160,7 @@ class Condition:
         }
 
     def to_dict(self) -> dict:
+        """The condition as the summary's JSON entry."""
         return {
             "pipe": self.pipe,
             "slope_deg": float(self.slope_deg),

@@ -101,6 +101,8 @@ def force(model: str, v, normal_force, params: dict, **kw) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Fit:
+    """One friction law fitted to (velocity, force) samples: parameters, errors, criteria."""
+
     model: str
     params: dict[str, float]
     stderr: dict[str, float | None]  # None: not identifiable from these data
@@ -132,16 +134,20 @@ class Fit:
 
     @property
     def k(self) -> int:
+        """The number of fitted parameters."""
         return len(self.params)
 
     @property
     def rms(self) -> float:
+        """The root-mean-square residual, N."""
         return math.sqrt(self.rss / self.n)
 
     def criterion(self, name: str) -> float:
+        """The value of the information criterion `name` (aic, aicc, bic)."""
         return {"aic": self.aic, "aicc": self.aicc, "bic": self.bic}[name]
 
     def to_dict(self) -> dict:
+        """The fit as the summary's JSON entry."""
         return {
             "model": self.model,
             "params": dict(self.params),
@@ -385,6 +391,7 @@ class Asymmetry:
         return self.p_value >= ASYMMETRY_LEVEL
 
     def to_dict(self) -> dict:
+        """The test as the summary's JSON entry."""
         return {
             "model": self.model,
             "positive": {"params": self.positive.params, "stderr": self.positive.stderr},
@@ -513,12 +520,15 @@ def level_sigma(found: Sequence[Level]) -> np.ndarray:
 
 @dataclass(frozen=True)
 class FrictionResult:
+    """Every law fitted, the one the criterion selects, and the asymmetry test."""
+
     fits: list[Fit]
     best: Fit
     criterion: str
     asymmetry: Asymmetry | None
 
     def to_dict(self) -> dict:
+        """The result as the summary's JSON entry."""
         return {
             "best_model": self.best.model,
             "criterion": self.criterion,

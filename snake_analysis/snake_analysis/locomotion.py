@@ -29,6 +29,8 @@ MERGE_GAP_S = 0.5
 
 @dataclass(frozen=True)
 class CycleWindow:
+    """The time span of one gait cycle and its predicted advance."""
+
     cycle: int
     t_start: float
     t_end: float
@@ -37,6 +39,8 @@ class CycleWindow:
 
 @dataclass(frozen=True)
 class CycleResult:
+    """One cycle's measured head advance against its prediction."""
+
     cycle: int
     t_start: float
     t_end: float
@@ -49,6 +53,7 @@ class CycleResult:
 
     @property
     def ratio(self) -> float | None:
+        """Measured over predicted advance; None without a prediction."""
         return self.head_advance_m / self.predicted_m if self.predicted_m > 0 else None
 
     @property
@@ -57,6 +62,7 @@ class CycleResult:
         return self.predicted_m - self.head_advance_m
 
     def to_dict(self) -> dict:
+        """The cycle as the summary's JSON entry."""
         return {
             "cycle": self.cycle,
             "t_start": self.t_start,
@@ -214,6 +220,7 @@ def head_travel(rec: Recording) -> tuple[np.ndarray, np.ndarray, str]:
 
 
 def summarise(results: list[CycleResult]) -> dict:
+    """Totals and the ratio over the cycles, with each cycle's entry."""
     measured = sum(r.head_advance_m for r in results)
     predicted = sum(r.predicted_m for r in results)
     return {

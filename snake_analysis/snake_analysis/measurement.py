@@ -140,6 +140,8 @@ def chain_force(run: Samples, i0: np.ndarray, linear_force: float) -> np.ndarray
 
 @dataclass(frozen=True)
 class ChainResult:
+    """The friction fit of a chain measurement, its force levels and summary."""
+
     result: fr.FrictionResult
     levels: list[fr.Level]
     summary: dict

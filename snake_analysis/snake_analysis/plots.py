@@ -198,6 +198,7 @@ def joint_time_courses_figure(rec: Recording) -> Figure:
 
 
 def joint_time_courses(rec: Recording, path: Path) -> Path:
+    """Save the joint time courses figure of a recording to path."""
     return save(joint_time_courses_figure(rec), path)
 
 
@@ -247,6 +248,7 @@ def head_travel_figure(
 def head_travel(
     t: np.ndarray, travel: np.ndarray, cycles: Sequence[dict], path: Path, source: str
 ) -> Path:
+    """Save the head travel figure (with its cycles) to path."""
     return save(head_travel_figure(t, travel, cycles, source), path)
 
 
@@ -328,6 +330,7 @@ def friction_fits_figure(
     best: str,
     title: str = "Friction force against velocity",
 ) -> Figure:
+    """Friction force against velocity: the samples and every fitted law, the best marked."""
     fig, axes = _figure(6.4, 4.2)
     ax = axes[0, 0]
     ax.plot(
@@ -362,6 +365,7 @@ def travel_per_surface(
     ideal: Mapping[str, float],
     path: Path,
 ) -> Path:
+    """Save the travel of each surface's run, with its ideal, to path."""
     fig, axes = _figure(6.4, 3.8)
     ax = axes[0, 0]
     colours = {"dry": "#4c72b0", "oil": "#dd8452", "lubricant": "#55a868"}
@@ -426,6 +430,7 @@ def displacement_traces(
     path: Path,
     title: str,
 ) -> Path:
+    """Save the anchor displacement traces with the threshold band to path."""
     fig, axes = _figure(6.0, 3.4)
     ax = axes[0, 0]
     styles = ("-", "--", ":", "-.")

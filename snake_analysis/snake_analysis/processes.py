@@ -24,6 +24,8 @@ class ProcessError(RuntimeError):
 
 
 class NodeProcess:
+    """A node executable started as a child process, its output logged to a file."""
+
     def __init__(self, executable: str, args: list[str], env: Mapping[str, str], log: Path):
         path = shutil.which(executable, path=env.get("PATH"))
         if path is None:
@@ -44,9 +46,11 @@ class NodeProcess:
         )
 
     def alive(self) -> bool:
+        """Whether the process still runs."""
         return self.popen.poll() is None
 
     def tail(self, lines: int = 5) -> str:
+        """The last lines of its log, joined on one line (for an error message)."""
         try:
             text = self.log_path.read_text(errors="replace").strip().splitlines()
         except OSError:
@@ -54,6 +58,7 @@ class NodeProcess:
         return " | ".join(text[-lines:])
 
     def check_alive(self) -> None:
+        """ProcessError with its exit code and log tail if it has exited."""
         if not self.alive():
             raise ProcessError(
                 f"{self.name} exited with code {self.popen.returncode}: {self.tail()}"

@@ -93,6 +93,7 @@ class RangeSeries:
         _check_lengths("head_range", self.t, range=self.range)
 
     def valid(self) -> np.ndarray:
+        """Per sample: a finite reading within the sensor's range."""
         r = self.range
         return np.isfinite(r) & (r >= self.min_range) & (r <= self.max_range)
 
@@ -133,6 +134,7 @@ class JointSeries:
         _check_lengths("joints", self.t, position=self.position, velocity=self.velocity, **extra)
 
     def column(self, name: str) -> int:
+        """The column of a joint; RecordingError if it was not recorded."""
         try:
             return self.names.index(name)
         except ValueError:
@@ -157,6 +159,7 @@ class Recording:
     condition: dict = field(default_factory=dict)  # the experiment's condition record, if any
 
     def require(self, *names: str) -> None:
+        """RecordingError naming the series (attributes) the recording lacks."""
         missing = [n for n in names if getattr(self, n) is None]
         if missing:
             raise RecordingError(f"{self.name or 'recording'}: no {', '.join(missing)} data")

@@ -52,6 +52,7 @@ def advance(
 
 
 def locomotion(summary: dict) -> list[str]:
+    """Report lines of a locomotion summary: a table per cycle and the total."""
     cycles = summary.get("cycles", [])
     rows = [
         (
@@ -80,6 +81,7 @@ def locomotion(summary: dict) -> list[str]:
 
 
 def rectilinear(summary: dict) -> list[str]:
+    """Report lines of a rectilinear summary: a row per surface."""
     rows = []
     for s in summary.get("surfaces", []):
         back = [
@@ -112,6 +114,7 @@ def _coefficient(name: str, value, stderr) -> str:
 
 
 def friction(summary: dict) -> list[str]:
+    """Report lines of a friction summary: the selected law and its coefficients."""
     criterion = summary.get("criterion", "bic")
     fits = {f["model"]: f for f in summary.get("fits", [])}
     best = fits.get(summary.get("best_model"))
@@ -159,6 +162,7 @@ def friction(summary: dict) -> list[str]:
 
 
 def stability(summary: dict) -> list[str]:
+    """Report lines of a stability summary: a table of the conditions."""
     conds = summary.get("conditions", [])
     rows_keys = sorted(
         {(str(c["pipe"]), c["slope_deg"]) for c in conds},

@@ -70,4 +70,5 @@ def write_summary(out_dir: Path, summary: dict) -> Path:
 
 
 def read_summary(out_dir: Path) -> dict:
+    """The summary JSON an experiment wrote to out_dir."""
     return json.loads((Path(out_dir) / SUMMARY_FILE).read_text())

@@ -50,6 +50,8 @@ STARTUP_TIMEOUT_S = 60.0
 
 @dataclass
 class RunSpec:
+    """One run of an experiment: its bag, parameters, drive and condition."""
+
     name: str  # bag directory name
     params: dict[str, Any]  # docs/design.md parameters for every node
     drive: Callable[[Any, threading.Event, Callable[[], None]], None]
@@ -72,6 +74,7 @@ class Progress:
         self._last: dict[str, str] = {}
 
     def status(self, label: str, text: str) -> None:
+        """Show a run's current status (once per change)."""
         with self._lock:
             if self._last.get(label) == text:
                 return
@@ -84,6 +87,7 @@ class Progress:
             self.stream.flush()
 
     def done(self, label: str, text: str) -> None:
+        """Print a run's final line."""
         with self._lock:
             self._last.pop(label, None)
             self.stream.write(("\r\033[K" if self.tty else "") + f"[{label}] {text}\n")
@@ -101,6 +105,7 @@ def known_specs() -> tuple:
 
 
 def node_env(domain_id: int) -> dict[str, str]:
+    """The environment of a graph's node processes on ROS domain domain_id."""
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(domain_id)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -167,6 +172,7 @@ class Graph:
 
     @property
     def running(self) -> bool:
+        """Whether the graph's node processes are started."""
         return bool(self.procs)
 
     def can_take(self, spec: RunSpec) -> bool:

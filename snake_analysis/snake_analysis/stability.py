@@ -44,17 +44,21 @@ PHASE_NAMES = {
 
 
 def default_threshold(linear_protrusion: float) -> float:
+    """The slip threshold: THRESHOLD_FRACTION of gait.linear_protrusion."""
     return THRESHOLD_FRACTION * linear_protrusion
 
 
 @dataclass(frozen=True)
 class Slip:
+    """A phase of a cycle and the anchor's largest motion within it."""
+
     cycle: int
     phase: int
     name: str
     displacement_m: float  # largest axial motion within the phase, from its start
 
     def to_dict(self) -> dict:
+        """The slip as the summary's JSON entry (displacement in mm)."""
         return {
             "cycle": self.cycle,
             "phase": self.phase,
@@ -65,6 +69,8 @@ class Slip:
 
 @dataclass(frozen=True)
 class AnchorTrace:
+    """One anchoring module's displacement along the pipe over the run, per phase."""
+
     module: int  # 1 = head
     t: np.ndarray  # s, from the start of the anchored run
     displacement: np.ndarray  # m along the pipe axis, x(t) - x(t0)
@@ -72,11 +78,14 @@ class AnchorTrace:
 
     @property
     def max_abs(self) -> float:
+        """The largest absolute displacement, m."""
         return float(np.max(np.abs(self.displacement))) if self.displacement.size else 0.0
 
 
 @dataclass(frozen=True)
 class StabilityResult:
+    """Whether the anchor held: its largest displacement against the threshold."""
+
     stable: bool
     max_anchor_displacement_m: float
     threshold_m: float
@@ -86,11 +95,13 @@ class StabilityResult:
 
     @property
     def slips(self) -> list[Slip]:
+        """The tracked module's phases that moved beyond the noise floor."""
         if self.tracked is None:
             return []
         return [p for p in self.tracked.phases if p.displacement_m > self.noise_floor_m]
 
     def to_dict(self) -> dict:
+        """The result as the summary's JSON entry."""
         per_module: dict[str, float] = {}
         for tr in self.traces:
             key = str(tr.module)
@@ -222,6 +233,7 @@ def analyse(
     modules: set[int] | None = None,
     noise_floor_m: float = DIC_RESOLUTION_M,
 ) -> StabilityResult:
+    """Whether the rear anchor of an anchored run held within threshold_m."""
     if not (threshold_m > 0):
         raise ValueError(f"threshold must be positive, got {threshold_m}")
     if threshold_m < noise_floor_m:

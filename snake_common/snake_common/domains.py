@@ -48,6 +48,7 @@ def claim_domain_id() -> int:
 
 
 def release_domain_id(domain: int) -> None:
+    """Give back a ROS domain id this process claimed (no-op if it holds none)."""
     handle = _held.pop(domain, None)
     if handle is not None:
         handle.close()

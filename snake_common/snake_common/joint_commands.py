@@ -55,6 +55,7 @@ class Verdict:
 
     @property
     def accepted(self) -> bool:
+        """Whether the command passed (no reason to reject it)."""
         return self.reason is None
 
 

@@ -20,6 +20,8 @@ KIND_WORDS = {bool: "a boolean", int: "an integer", float: "a number", str: "a s
 
 
 class PipeShape(StrEnum):
+    """pipe.shape: the pipe's cross-section."""
+
     RECTANGULAR = "rectangular"
     CIRCULAR = "circular"
 
@@ -42,6 +44,8 @@ class FrictionModel(StrEnum):
 
 
 class GaitPattern(StrEnum):
+    """gait.pattern: the gaits of docs/gait.md."""
+
     CONCERTINA = "concertina"
     RECTILINEAR = "rectilinear"
     ANCHOR_TEST = "anchor_test"  # rear anchor held while the front pushes (docs/gait.md)
@@ -66,6 +70,8 @@ class ParameterError(ValueError):
 
 @dataclass(frozen=True)
 class ParamSpec:
+    """One parameter: name, default, description, unit, and its range or choices."""
+
     name: str
     default: Any
     description: str
@@ -77,6 +83,7 @@ class ParamSpec:
 
     @property
     def kind(self) -> type:
+        """The Python type of the parameter's values (str, bool, int or float)."""
         if self.choices is not None or isinstance(self.default, str):
             return str
         if isinstance(self.default, bool):
@@ -109,6 +116,7 @@ class ParamSpec:
         return value
 
     def check(self, value: Any) -> None:
+        """ParameterError if value is not one of the choices or out of the range."""
         if self.choices is not None and value not in self.choices:
             raise ParameterError(f"{self.name}: {value!r} is not one of {', '.join(self.choices)}")
         if isinstance(value, float) and math.isnan(value):
@@ -240,6 +248,7 @@ BY_NAME = {spec.name: spec for spec in SHARED}
 
 
 def defaults(specs: Iterable[ParamSpec] = SHARED) -> dict[str, Any]:
+    """Each parameter's default, by name."""
     return {spec.name: spec.default for spec in specs}
 
 

@@ -31,6 +31,8 @@ POLL_S = 0.001  # read timeout of the port: how long one read waits for a first 
 
 @dataclass
 class ModuleStats:
+    """Per-module counts of replies, misses and retries."""
+
     replies: int = 0  # valid replies
     missed: int = 0  # cycles whose state could not be read, retries included
     retries: int = 0
@@ -39,6 +41,8 @@ class ModuleStats:
 
 @dataclass
 class BusStats:
+    """Counts and round-trip times of the bus over the driver's life."""
+
     cycles: int = 0
     replies: int = 0
     crc_errors: int = 0
@@ -54,13 +58,16 @@ class BusStats:
     modules: dict[int, ModuleStats] = field(default_factory=dict)
 
     def module(self, module_id: int) -> ModuleStats:
+        """The counts of one module (created on first use)."""
         return self.modules.setdefault(module_id, ModuleStats())
 
     @property
     def bad_frames(self) -> int:
+        """Frames dropped for a bad CRC or framing."""
         return self.crc_errors + self.framing_errors
 
     def record_rtt(self, rtt: float) -> None:
+        """Count one cycle's round-trip time."""
         self.rtt_last = rtt
         self.rtt_max = max(self.rtt_max, rtt)
         self.rtt_sum += rtt
@@ -69,12 +76,16 @@ class BusStats:
 
 @dataclass(frozen=True)
 class CycleResult:
+    """What one bus cycle read: the states, the modules that did not answer, the RTT."""
+
     states: dict[int, p.ModuleState]  # valid states read this cycle
     missing: tuple[int, ...]  # modules whose state could not be read (after retries)
     rtt: float  # from writing the frames to the last sync-read reply
 
 
 class Bus:
+    """The module bus on a serial port: frames out, replies in, with timeouts and retries."""
+
     def __init__(
         self,
         port,
@@ -180,6 +191,7 @@ class Bus:
         self._write(encode_frame(frame))
 
     def ping(self, module_id: int) -> p.Identity:
+        """The identity of a module (PING and its reply)."""
         return p.decode_identity(self.request(p.ping(module_id)))
 
     def command(self, frame: Frame) -> None:
@@ -187,6 +199,7 @@ class Bus:
         p.check_ack(self.request(frame))
 
     def read_state(self, module_id: int) -> p.ModuleState:
+        """The state of one module (READ_STATE and its reply)."""
         return p.decode_state(self.request(p.read_state(module_id)))
 
     def cycle(self, setpoints: Sequence[p.Setpoint], read_ids: Sequence[int]) -> CycleResult:

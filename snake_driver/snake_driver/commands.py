@@ -33,6 +33,8 @@ class CommandError(ValueError):
 
 @dataclass(frozen=True)
 class JointLimits:
+    """The robot's joint limits (robot.* parameters) that commands are checked against."""
+
     module_count: int
     revolute_limit: float
     linear_stroke: float
@@ -41,17 +43,21 @@ class JointLimits:
 
     @classmethod
     def from_params(cls, values: dict) -> JointLimits:
+        """From the robot.* parameter values."""
         return from_table(cls, values, "robot.")
 
     @property
     def joints(self) -> int:
+        """Joints of each kind (revolute, linear): N - 1."""
         return self.module_count - 1
 
     def names(self) -> list[str]:
+        """The joint names, revolute block then linear block."""
         return joint_names(self.module_count)
 
     @property
     def bounds(self) -> JointBounds:
+        """The limits as the shared validator's JointBounds."""
         return JointBounds(
             self.revolute_limit, self.linear_stroke, self.revolute_speed, self.linear_speed
         )
@@ -78,6 +84,8 @@ class JointLimits:
 
 @dataclass(frozen=True)
 class Target:
+    """A checked joint command: revolute and linear setpoints."""
+
     revolute: tuple[float, ...]
     linear: tuple[float, ...]
 

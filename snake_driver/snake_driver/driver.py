@@ -111,6 +111,8 @@ def open_port(url: str, baud: int, log: logging.Logger | None = None):
 
 
 class BusDriver:
+    """The robot's bus driver core: modules discovered, commands sent, states read, per cycle."""
+
     def __init__(
         self,
         config: DriverConfig,
@@ -230,6 +232,7 @@ class BusDriver:
             self.states[module_id] = self.bus.read_state(module_id)
 
     def live_ids(self) -> list[int]:
+        """The modules that answer (discovered and not silent)."""
         return [i for i in self.ids if i not in self.silent]
 
     def activate(self) -> None:
@@ -258,6 +261,7 @@ class BusDriver:
             self._torque(True)
 
     def deactivate(self) -> None:
+        """Stop commanding: torque off if the bus is up, the target dropped."""
         with self.lock:
             self.active = False
             self.target = None
@@ -268,6 +272,7 @@ class BusDriver:
                     self.log.warning(f"torque off at deactivate failed: {exc}")
 
     def close(self) -> None:
+        """Deactivate and close the port."""
         with self.lock:
             self.active = False
             self._close_port()
@@ -292,11 +297,13 @@ class BusDriver:
 
     # --- commands and safety ----------------------------------------------------------
     def set_command(self, target: Target, received: float) -> None:
+        """Take a checked command, received at a time."""
         with self.lock:
             self.command = target
             self.command_time = received
 
     def reject_command(self) -> None:
+        """Count a command the validator refused."""
         with self.lock:
             self.rejected_commands += 1
 
@@ -315,6 +322,7 @@ class BusDriver:
             return "e-stop latched: torque off sent to every module"
 
     def reset_estop(self) -> tuple[bool, str]:
+        """Release a latched e-stop; (done, why not)."""
         with self.lock:
             if not self.estop_latched:
                 return False, "e-stop is not latched"
@@ -330,6 +338,7 @@ class BusDriver:
             return True, "e-stop reset; holding the measured positions until a new command"
 
     def clear_errors(self) -> tuple[bool, str]:
+        """Clear every module's error flags; (done, why not)."""
         with self.lock:
             if not self.link_up:
                 return False, "the bus is down"

@@ -86,6 +86,7 @@ DRIVER = (
 
 
 def range_check(values: dict) -> str | None:
+    """Why the driver's range parameters are inconsistent, or None."""
     if values["driver.range_min"] > values["driver.range_max"]:
         return "driver.range_min must not exceed driver.range_max"
     return None

@@ -43,12 +43,15 @@ TICK_S = 0.002  # longest sleep of the loop: servo integration step and control 
 
 @dataclass
 class Faults:
+    """The faults the emulator injects: byte corruption and drops, silent modules, latency."""
+
     corrupt_rate: float = 0.0  # per byte, both directions
     drop_rate: float = 0.0  # per byte, both directions
     silent: list[int] = field(default_factory=list)  # modules that never answer
     latency_ms: float = 0.0  # extra delay of every reply (adapter, USB)
 
     def update(self, values: dict) -> None:
+        """Set the faults given by name; ValueError on an unknown one or a bad value."""
         for key, value in values.items():
             if key not in ("corrupt_rate", "drop_rate", "silent", "latency_ms"):
                 raise ValueError(f"unknown fault {key!r}")
@@ -63,6 +66,8 @@ class Faults:
 
 @dataclass
 class Counters:
+    """What the emulator passed, corrupted and dropped, for the control socket's stats."""
+
     bytes_to_modules: int = 0
     frames_to_modules: int = 0  # non-empty segments sent by the driver
     corrupted_frames_to_modules: int = 0
@@ -117,6 +122,8 @@ class Corrupter:
 
 
 class Emulator:
+    """The module bus emulated on a pseudo-terminal, with a control socket for faults."""
+
     def __init__(self, args: argparse.Namespace, robot: dict):
         self.timing = BusTiming(baud=args.baud)
         self.limits = ActuatorLimits.from_params(robot)
@@ -148,6 +155,7 @@ class Emulator:
 
     # --- the pseudo-terminal -----------------------------------------------------
     def plug(self) -> None:
+        """Open a new pseudo-terminal (and its link): the adapter plugged in."""
         master, slave = os.openpty()
         tty.setraw(slave)
         os.set_blocking(master, False)
@@ -163,6 +171,7 @@ class Emulator:
         print(self.pty_path, flush=True)
 
     def unplug(self) -> None:
+        """Close the pseudo-terminal and remove its link: the adapter pulled out."""
         if self.link is not None:
             with contextlib.suppress(FileNotFoundError):
                 self.link.unlink()
@@ -176,6 +185,7 @@ class Emulator:
 
     # --- bytes in and out ----------------------------------------------------------
     def read_requests(self, now: float) -> None:
+        """Read the driver's bytes (with the inbound faults) and hand them to the module bus."""
         try:
             data = os.read(self.master, 4096)
         except BlockingIOError:
@@ -205,6 +215,7 @@ class Emulator:
             self.schedule(reply.start, reply.data)
 
     def schedule(self, start: float, data: bytes) -> None:
+        """Queue a reply for the wire at start, with the configured faults applied."""
         c = self.counters
         c.replies += 1
         out = bytearray()
@@ -229,6 +240,7 @@ class Emulator:
         heapq.heappush(self.pending, (due, self._seq, bytes(out)))
 
     def write_due(self, now: float) -> None:
+        """Write the replies whose time has come."""
         while self.pending and self.pending[0][0] <= now:
             _, _, data = heapq.heappop(self.pending)
             try:
@@ -239,6 +251,7 @@ class Emulator:
 
     # --- control socket ----------------------------------------------------------------
     def open_control(self) -> None:
+        """Listen on the control socket, if one was asked for."""
         if self.control_path is None:
             return
         with contextlib.suppress(FileNotFoundError):
@@ -249,6 +262,7 @@ class Emulator:
         self.control.setblocking(False)
 
     def serve_control(self, ready: list) -> None:
+        """Accept control clients and answer their complete requests."""
         if self.control is not None and self.control in ready:
             client, _ = self.control.accept()
             client.setblocking(False)
@@ -272,6 +286,7 @@ class Emulator:
                 client.setblocking(False)
 
     def command(self, line: bytes) -> dict:
+        """Answer one JSON control request."""
         try:
             request = json.loads(line)
             name = request.pop("cmd")
@@ -302,6 +317,7 @@ class Emulator:
             return {"ok": False, "error": f"{type(exc).__name__}: {exc}"}
 
     def set_environment(self, request: dict) -> dict:
+        """Set supply voltage, range reading and loads of the modules."""
         for module in self.bus.modules:
             if "supply_voltage" in request:
                 module.supply_voltage = float(request["supply_voltage"])
@@ -313,6 +329,7 @@ class Emulator:
         return {"ok": True}
 
     def stats(self) -> dict:
+        """The counters and link state, for the control socket."""
         out = asdict(self.counters)
         out.update(
             pty=self.pty_path if self.master is not None else None,
@@ -325,6 +342,7 @@ class Emulator:
         return out
 
     def modules(self) -> list[dict]:
+        """Each module's state, for the control socket."""
         out = []
         for m in self.bus.modules:
             s = m.servos
@@ -347,6 +365,7 @@ class Emulator:
 
     # --- main loop --------------------------------------------------------------------------
     def run(self) -> None:
+        """Serve the bus and the control socket until running is cleared."""
         self.open_control()
         self.plug()
         while self.running:
@@ -373,6 +392,7 @@ class Emulator:
         self.close()
 
     def close(self) -> None:
+        """Unplug and close the control socket and its clients."""
         if self.master is not None:
             self.unplug()
         for client in self.clients:
@@ -384,6 +404,7 @@ class Emulator:
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
+    """The emulator's command line."""
     parser = argparse.ArgumentParser(
         prog="bus_emulator", description="The robot's module bus, emulated on a pseudo-terminal."
     )
@@ -415,6 +436,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """bus_emulator: run the emulator until SIGINT/SIGTERM; return the exit status."""
     args = parse_args(sys.argv[1:] if argv is None else argv)
     try:
         robot = resolve(dict(parse_assignment(a) for a in args.param), ROBOT)

@@ -11,11 +11,14 @@ class EmulatorControlError(RuntimeError):
 
 
 class EmulatorControl:
+    """A client of the emulator's control socket (JSON requests, one per line)."""
+
     def __init__(self, path: str, timeout: float = 5.0):
         self.path = path
         self.timeout = timeout
 
     def request(self, cmd: str, **fields) -> dict:
+        """Send one request and return its answer; EmulatorControlError on failure."""
         with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as sock:
             sock.settimeout(self.timeout)
             sock.connect(self.path)
@@ -32,16 +35,21 @@ class EmulatorControl:
         return reply
 
     def stats(self) -> dict:
+        """The emulator's counters."""
         return self.request("stats")
 
     def modules(self) -> list[dict]:
+        """Each emulated module's state."""
         return self.request("modules")["modules"]
 
     def faults(self, **faults) -> dict:
+        """Set faults by name; the faults now in force."""
         return self.request("faults", **faults)["faults"]
 
     def unplug(self) -> None:
+        """Pull the adapter out."""
         self.request("unplug")
 
     def replug(self) -> str:
+        """Plug the adapter in again; the new pty's path."""
         return self.request("replug")["pty"]

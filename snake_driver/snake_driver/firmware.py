@@ -25,6 +25,8 @@ DEFAULT_WATCHDOG_S = 0.25  # a module holds position this long after power-on wi
 
 @dataclass
 class ModuleFirmware:
+    """One module's firmware, emulated: servos, watchdog, status and error flags."""
+
     module_id: int
     limits: ActuatorLimits
     has_joints: bool = True
@@ -48,6 +50,7 @@ class ModuleFirmware:
 
     # --- state -------------------------------------------------------------
     def status_word(self) -> int:
+        """The status bits the module reports now."""
         word = 0
         if self.torque_on:
             word |= p.Status.TORQUE_ENABLED
@@ -66,6 +69,7 @@ class ModuleFirmware:
         return word
 
     def state(self) -> p.ModuleState:
+        """The module's state as its state reply carries it."""
         s = self.servos
         word = self.status_word()
         return p.ModuleState(
@@ -83,6 +87,7 @@ class ModuleFirmware:
         )
 
     def step(self, now: float, dt: float) -> None:
+        """Advance the servos by dt; the watchdog acts if commands stopped."""
         if (
             self.watchdog_s > 0.0
             and self.torque_on
@@ -96,10 +101,12 @@ class ModuleFirmware:
         self.servos.step(dt, self.torque_on, self.supply_voltage)
 
     def hold(self) -> None:
+        """Setpoints to the measured positions."""
         self.servos.revolute_setpoint = self.servos.revolute
         self.servos.linear_setpoint = self.servos.linear
 
     def reboot(self, now: float) -> None:
+        """The state after a reboot: torque off, defaults, errors cleared."""
         self.torque_on = False
         self.hold()
         self.watchdog_s = DEFAULT_WATCHDOG_S
@@ -110,6 +117,7 @@ class ModuleFirmware:
 
     # --- instructions ---------------------------------------------------------
     def apply_setpoint(self, sp: p.Setpoint, now: float) -> int:
+        """Take a setpoint if it is within the limits; its error bits (0: taken)."""
         lim = self.limits
         # The firmware holds its limits as counts of the wire units, computed at boot.
         within = abs(round(sp.revolute / p.ANGLE)) <= math.floor(
@@ -204,6 +212,8 @@ class ModuleFirmware:
 
 @dataclass(frozen=True)
 class ScheduledReply:
+    """A reply frame due on the wire at a time."""
+
     start: float  # when its first byte goes on the wire
     module_id: int
     data: bytes
@@ -265,10 +275,12 @@ class ModuleBus:
         return replies
 
     def step(self, now: float) -> None:
+        """Advance every module to time now."""
         dt = now - self._time
         self._time = now
         for module in self.modules:
             module.step(now, dt)
 
     def module(self, module_id: int) -> ModuleFirmware:
+        """The module with a 1-based id."""
         return self.modules[module_id - 1]

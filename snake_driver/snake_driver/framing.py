@@ -85,6 +85,7 @@ class Frame:
     params: bytes = b""
 
     def payload(self) -> bytes:
+        """The frame's bytes before COBS: id, length, instruction, params, CRC."""
         if not 0 <= self.module_id <= 0xFF or not 0 <= self.instruction <= 0xFF:
             raise FramingError(f"id {self.module_id} / instruction {self.instruction} not a byte")
         if len(self.params) > MAX_PARAMS:
@@ -145,6 +146,7 @@ class StreamParser:
         return len(self._segment)
 
     def feed(self, data: bytes | bytearray) -> list[Frame | ProtocolError]:
+        """The frames (and errors) completed by the bytes received."""
         data = bytes(data)
         events: list[Frame | ProtocolError] = []
         segment = self._segment

@@ -30,6 +30,8 @@ FIRMWARE_VERSION = 1
 
 
 class Instruction(IntEnum):
+    """The instruction byte of a frame."""
+
     PING = 0x01
     READ_STATE = 0x02
     TORQUE = 0x03
@@ -69,12 +71,16 @@ ALERT_STATUS = Status.OVERLOAD | Status.UNDERVOLTAGE
 
 
 class Capability(IntFlag):
+    """What a module has (its identity's capability bits)."""
+
     REVOLUTE = 0x01
     LINEAR = 0x02
     RANGE_SENSOR = 0x04
 
 
 class WatchdogAction(IntEnum):
+    """What a module does when its command watchdog expires."""
+
     HOLD = 0  # setpoint := measured position, torque stays on
     TORQUE_OFF = 1
 
@@ -149,6 +155,8 @@ class ModuleState:
 
 @dataclass(frozen=True)
 class Identity:
+    """A module's identity: model, firmware version and capabilities."""
+
     module_id: int
     model: int
     firmware: int
@@ -164,16 +172,19 @@ def _check_id(module_id: int, broadcast: bool = True) -> None:
 
 
 def ping(module_id: int) -> Frame:
+    """A PING frame to a module (or broadcast)."""
     _check_id(module_id)
     return Frame(module_id, Instruction.PING)
 
 
 def read_state(module_id: int) -> Frame:
+    """A READ_STATE frame to one module."""
     _check_id(module_id, broadcast=False)
     return Frame(module_id, Instruction.READ_STATE)
 
 
 def torque(module_id: int, enable: bool) -> Frame:
+    """A TORQUE frame switching a module's actuators on or off."""
     _check_id(module_id)
     return Frame(module_id, Instruction.TORQUE, bytes((1 if enable else 0,)))
 
@@ -186,11 +197,13 @@ def watchdog(module_id: int, timeout_s: float, action: WatchdogAction) -> Frame:
 
 
 def reboot(module_id: int) -> Frame:
+    """A REBOOT frame to a module."""
     _check_id(module_id)
     return Frame(module_id, Instruction.REBOOT)
 
 
 def clear(module_id: int) -> Frame:
+    """A CLEAR frame resetting a module's error flags."""
     _check_id(module_id)
     return Frame(module_id, Instruction.CLEAR)
 
@@ -205,6 +218,7 @@ def sync_read(module_ids: Sequence[int]) -> Frame:
 
 
 def encode_setpoint(sp: Setpoint) -> bytes:
+    """One module's setpoint as the bytes of a sync write."""
     _check_id(sp.module_id, broadcast=False)
     return _SETPOINT.pack(
         sp.module_id,
@@ -224,6 +238,7 @@ def sync_write(setpoints: Iterable[Setpoint]) -> Frame:
 
 
 def decode_setpoints(params: bytes) -> list[Setpoint]:
+    """The setpoints of a sync write's parameters; FramingError if malformed."""
     if len(params) % SETPOINT_SIZE:
         raise FramingError(f"sync write of {len(params)} bytes is not n x {SETPOINT_SIZE}")
     out = []
@@ -241,10 +256,12 @@ def decode_setpoints(params: bytes) -> list[Setpoint]:
 
 
 def status(module_id: int, error: int = 0, data: bytes = b"") -> Frame:
+    """A STATUS reply frame from a module, with its error byte and data."""
     return Frame(module_id, Instruction.STATUS, bytes((error & 0xFF,)) + data)
 
 
 def encode_state(state: ModuleState) -> bytes:
+    """A module state as the bytes of a state reply."""
     range_count = (
         NO_RANGE
         if not math.isfinite(state.range_m)
@@ -264,6 +281,7 @@ def encode_state(state: ModuleState) -> bytes:
 
 
 def state_status(state: ModuleState) -> Frame:
+    """The STATUS frame that replies with a module's state."""
     return status(state.module_id, state.error, encode_state(state))
 
 
@@ -301,10 +319,12 @@ def decode_state(frame: Frame) -> ModuleState:
 
 
 def encode_identity(identity: Identity) -> bytes:
+    """An identity as the bytes of a ping reply."""
     return _IDENTITY.pack(identity.model, identity.firmware, identity.capabilities)
 
 
 def decode_identity(frame: Frame) -> Identity:
+    """The identity in a ping reply frame."""
     _, data = _status_params(frame, IDENTITY_SIZE)
     model, firmware, caps = _IDENTITY.unpack(data)
     return Identity(frame.module_id, model, firmware, caps)

@@ -50,6 +50,7 @@ class ActuatorLimits:
 
     @classmethod
     def from_params(cls, values: dict) -> ActuatorLimits:
+        """From the robot.* parameter values."""
         return from_table(cls, values, "robot.")
 
     def at(self, voltage: float) -> actuators.Limits:
@@ -91,6 +92,7 @@ class ModuleServos:
     overload: bool = False
 
     def step(self, dt: float, torque_on: bool, voltage: float) -> None:
+        """Move towards the setpoints for dt at the limits of the supply voltage."""
         self.revolute_velocity = self.linear_velocity = 0.0
         self.overload = False
         if not torque_on or voltage < BROWNOUT or dt <= 0.0:
@@ -118,12 +120,14 @@ class ModuleServos:
                 )
 
     def moving(self) -> bool:
+        """Whether a joint is away from its setpoint."""
         return (
             abs(self.revolute_setpoint - self.revolute) > MOVING_TOLERANCE[0]
             or abs(self.linear_setpoint - self.linear) > MOVING_TOLERANCE[1]
         )
 
     def current(self, torque_on: bool, voltage: float, has_joints: bool = True) -> float:
+        """The module's supply current, A."""
         if not torque_on or voltage < BROWNOUT or not has_joints:
             return actuators.ELECTRONICS_CURRENT
         currents = actuators.module_currents(

@@ -30,15 +30,19 @@ EXACT_BAUDS = (250_000, 500_000, 1_000_000)
 
 @dataclass(frozen=True)
 class BusTiming:
+    """Wire timing of the bus at a baud rate: byte, frame and reply slot times."""
+
     baud: int = DEFAULT_BAUD
     return_delay_s: float = RETURN_DELAY_S
     guard_bytes: int = GUARD_BYTES
 
     @property
     def byte_time(self) -> float:
+        """Seconds per byte on the wire."""
         return BITS_PER_BYTE / self.baud
 
     def frame_time(self, param_count: int) -> float:
+        """Seconds a frame with param_count parameter bytes takes."""
         return wire_size(param_count) * self.byte_time
 
     @property
@@ -48,6 +52,7 @@ class BusTiming:
 
     @property
     def ping_slot_time(self) -> float:
+        """One reply slot of a ping: an identity packet and the guard."""
         return (wire_size(IDENTITY_SIZE) + self.guard_bytes) * self.byte_time
 
     def reply_start(self, slot: int, slot_time: float | None = None) -> float:
@@ -59,6 +64,7 @@ class BusTiming:
         return self.return_delay_s + modules * self.slot_time
 
     def setpoint_frame_time(self, modules: int) -> float:
+        """Seconds the sync write of `modules` setpoints takes."""
         return self.frame_time(modules * SETPOINT_SIZE)
 
     def cycle_time(self, modules: int) -> float:
@@ -70,4 +76,5 @@ class BusTiming:
         )
 
     def max_cycle_rate(self, modules: int) -> float:
+        """The highest cycle rate for `modules` modules, Hz."""
         return 1.0 / self.cycle_time(modules)

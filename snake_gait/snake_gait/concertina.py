@@ -83,24 +83,29 @@ class Layout:
 
     @property
     def front(self) -> range:
+        """0-based indices of the front anchor's modules."""
         return range(self.head_extra, self.head_extra + self.anchor)
 
     @property
     def middle_modules(self) -> range:
+        """0-based indices of the middle modules."""
         start = self.head_extra + self.anchor
         return range(start, start + self.middle)
 
     @property
     def rear(self) -> range:
+        """0-based indices of the rear anchor's modules."""
         start = self.head_extra + self.anchor + self.middle
         return range(start, start + self.anchor)
 
     @property
     def front_foot(self) -> int:
+        """The front anchor's foot (next to the middle)."""
         return self.front[-1]
 
     @property
     def rear_foot(self) -> int:
+        """The rear anchor's foot (next to the middle)."""
         return self.rear[0]
 
     @property
@@ -109,6 +114,7 @@ class Layout:
         return range(self.front_foot, self.rear_foot)
 
     def mask(self, front: bool, rear: bool) -> tuple[bool, ...]:
+        """Per module: whether it anchors with the front and/or rear anchor."""
         out = [False] * self.module_count
         for index in self.front if front else ():
             out[index] = True
@@ -134,6 +140,7 @@ def rise_preference(curve_modules: int, paper: int) -> list[int]:
 
 
 def layout(geometry: Geometry) -> Layout:
+    """The body layout of a geometry: the head extras split evenly around the anchors."""
     extra = geometry.module_count - 2 * geometry.anchor_modules - geometry.middle_modules
     return Layout(
         module_count=geometry.module_count,
@@ -217,6 +224,7 @@ class ConcertinaShapes:
         return phi
 
     def protrusions(self, middle_tilted: bool) -> np.ndarray:
+        """lin_1..lin_{N-1}: the stroke joints protruded when the middle is straight."""
         lin = np.zeros(self.layout.module_count - 1)
         if not middle_tilted:
             n = self.layout.middle

@@ -169,6 +169,7 @@ class Geometry:
 
     @property
     def joint_count(self) -> int:
+        """Joints of each kind: N - 1."""
         return self.module_count - 1
 
     def effective_width(self) -> float:
@@ -184,6 +185,7 @@ class Geometry:
         return spanning_tilt(self.effective_width(), self.module_length)
 
     def predicted_cycle_distance_eq1(self) -> float:
+        """Eq. (1)'s advance per cycle for this geometry."""
         return predicted_cycle_distance_eq1(
             self.module_length, self.effective_width(), self.linear_protrusion
         )

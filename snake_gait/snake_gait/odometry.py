@@ -37,6 +37,8 @@ RANGE_SAMPLES = 5  # readings in the median (the sim's head_range comes at its p
 
 @dataclass(frozen=True)
 class Travel:
+    """The distance travelled since the goal started and where it was measured."""
+
     distance: float  # m along the pipe axis since the goal started; NaN when not measured
     source: str  # BODY_STATE, HEAD_RANGE or NONE
 

@@ -99,14 +99,17 @@ class GaitPlan:
 
     @property
     def cycle_duration(self) -> float:
+        """Seconds of one cycle."""
         return float(sum(p.duration for p in self.phases))
 
     @property
     def phase_starts(self) -> np.ndarray:
+        """Each phase's start within the cycle, s."""
         return np.concatenate([[0.0], np.cumsum([p.duration for p in self.phases])[:-1]])
 
     @property
     def start(self) -> np.ndarray:
+        """The joint vector the cycle starts from."""
         return self.phases[0].q_start
 
     def phase_at(self, t: float) -> tuple[int, float]:
@@ -139,6 +142,7 @@ class GaitPlan:
         return t, q, qd, qdd
 
     def clip(self, q) -> np.ndarray:
+        """q within the plan's joint limits."""
         return np.clip(np.asarray(q, float), self.lower, self.upper)
 
     def transition(self, q_from, q_to=None, name: str = "approach") -> Phase:

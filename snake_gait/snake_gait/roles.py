@@ -11,6 +11,8 @@ from enum import StrEnum
 
 
 class AnchorRole(StrEnum):
+    """gait_state's anchor_role of a module: the anchoring group it belongs to."""
+
     NONE = "none"  # in no anchoring group (rectilinear, a concertina's middle)
     FRONT = "front"  # the front group (concertina)
     REAR = "rear"  # the rear group: the anchor the front pushes off

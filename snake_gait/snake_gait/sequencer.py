@@ -137,6 +137,7 @@ class Sequencer:
             self.message = message
 
     def step(self, now: float, measured: np.ndarray | None) -> Step:
+        """Advance to time now (with the measured joints, if any); what to command."""
         now = float(now)
         started: list[tuple[int, int]] = []
         if self.status == RUNNING:

@@ -23,6 +23,8 @@ from snake_record.metadata import METADATA_FILE, BagMetadata, read_metadata
 
 
 class BagMessage(NamedTuple):
+    """One serialized message of a bag."""
+
     topic: str
     type: str
     log_time_ns: int

@@ -17,6 +17,8 @@ LOST_SUFFIX = " lost"
 
 @dataclass
 class RecorderLosses:
+    """The messages a recorder lost, in total and per topic."""
+
     name: str  # the recorder's status name
     total: int = 0
     per_topic: dict[str, int] = field(default_factory=dict)  # only topics that lost some

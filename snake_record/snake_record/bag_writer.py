@@ -35,11 +35,14 @@ _BAG_NAME = re.compile(r"^[A-Za-z0-9_.\-]+$")
 
 @dataclass
 class TopicStats:
+    """Messages and bytes written on a topic."""
+
     messages: int = 0
     bytes: int = 0
 
 
 def mcap_file_name(bag_name: str, index: int) -> str:
+    """The name of a bag's index-th MCAP file, as rosbag2 names it."""
     return f"{bag_name}_{index}.mcap"
 
 
@@ -91,6 +94,7 @@ class BagWriter:
 
     # -- lifecycle ---------------------------------------------------------------------------
     def open(self) -> None:
+        """Create the bag directory and its first file; BagConfigError if not empty."""
         if self.bag_dir.exists() and (not self.bag_dir.is_dir() or any(self.bag_dir.iterdir())):
             raise BagConfigError(f"output {self.bag_dir} already exists and is not empty")
         try:
@@ -101,10 +105,12 @@ class BagWriter:
 
     @property
     def is_open(self) -> bool:
+        """Whether a file is open for writing."""
         return self._writer is not None
 
     @property
     def current_file(self) -> Path | None:
+        """The path of the file being written, if any."""
         return self.bag_dir / self._file.path if self._file else None
 
     def close(self) -> BagMetadata:
@@ -127,6 +133,7 @@ class BagWriter:
         offered_qos_profiles: list[Qos] | None = None,
         type_hash: str = "",
     ) -> None:
+        """Register a topic (schema and channel) before its first message."""
         if name in self._topics:
             return
         info = TopicInfo(name, type_name, list(offered_qos_profiles or []), type_hash)
@@ -137,6 +144,7 @@ class BagWriter:
             self._guard(lambda: self._register(name))
 
     def has_topic(self, name: str) -> bool:
+        """Whether a topic is registered."""
         return name in self._topics
 
     def write(
@@ -198,6 +206,7 @@ class BagWriter:
             self._on_split(str(closed))
 
     def bytes_in_file(self) -> int:
+        """Bytes of the current file, buffered ones included."""
         return (self._stream.tell() if self._stream else 0) + self._pending
 
     # -- internals ---------------------------------------------------------------------------

@@ -24,6 +24,7 @@ def _seconds(ns: int) -> str:
 
 
 def cmd_info(args) -> None:
+    """snake-bag info: print a summary of a bag."""
     meta = bag_metadata(args.bag)
     print(f"Bag:          {args.bag}")
     print(f"Storage:      {meta.storage_identifier} (metadata version {meta.version})")
@@ -51,6 +52,7 @@ def _print_losses(bag) -> None:
 
 
 def cmd_recover(args) -> None:
+    """snake-bag recover: repair a bag after a crash and say what was recovered."""
     report = recover(args.bag)
     for f in report.files:
         if f.was_complete:
@@ -61,11 +63,13 @@ def cmd_recover(args) -> None:
 
 
 def cmd_check(args) -> None:
+    """snake-bag check: read every message of a bag."""
     count = sum(1 for _ in read_messages(args.bag))
     print(f"{len(bag_files(args.bag))} file(s), {count} messages readable")
 
 
 def main(argv=None) -> int:
+    """snake-bag: run a subcommand; return the exit status."""
     parser = argparse.ArgumentParser(prog="snake-bag", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
     for name, func, text in (

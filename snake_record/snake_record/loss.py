@@ -10,6 +10,8 @@ from __future__ import annotations
 
 
 class SequenceGaps:
+    """Messages lost on a topic, from the gaps in their sequence numbers."""
+
     def __init__(self):
         self.lost = 0
         self._last: int | None = None

@@ -23,6 +23,8 @@ ROS_DISTRO = os.environ.get("ROS_DISTRO", "jazzy") or "jazzy"
 
 @dataclass
 class TopicInfo:
+    """A topic of a bag's metadata.yaml: name, type, QoS offers and count."""
+
     name: str
     type: str
     offered_qos_profiles: list[Qos] = field(default_factory=list)
@@ -33,6 +35,8 @@ class TopicInfo:
 
 @dataclass
 class FileInfo:
+    """A file of a bag's metadata.yaml: its path, time span and count."""
+
     path: str  # relative to the bag directory
     starting_time_ns: int = 0
     duration_ns: int = 0
@@ -41,6 +45,8 @@ class FileInfo:
 
 @dataclass
 class BagMetadata:
+    """A bag's metadata.yaml (rosbag2 version 9)."""
+
     topics: list[TopicInfo] = field(default_factory=list)
     files: list[FileInfo] = field(default_factory=list)
     compression_format: str = ""  # chunk compression lives inside MCAP: rosbag2 leaves it ""
@@ -51,19 +57,23 @@ class BagMetadata:
 
     @property
     def message_count(self) -> int:
+        """Messages over every file."""
         return sum(f.message_count for f in self.files)
 
     @property
     def starting_time_ns(self) -> int:
+        """The earliest file start, ns since the epoch (0 if empty)."""
         starts = [f.starting_time_ns for f in self.files if f.message_count]
         return min(starts) if starts else 0
 
     @property
     def duration_ns(self) -> int:
+        """From the first message of any file to the last, ns."""
         ends = [f.starting_time_ns + f.duration_ns for f in self.files if f.message_count]
         return max(ends) - self.starting_time_ns if ends else 0
 
     def topic(self, name: str) -> TopicInfo:
+        """The topic named name; KeyError if there is none."""
         for t in self.topics:
             if t.name == name:
                 return t
@@ -112,6 +122,7 @@ class BagMetadata:
 
     @classmethod
     def from_dict(cls, info: dict) -> BagMetadata:
+        """Parse rosbag2_bagfile_information; BagReadError if malformed."""
         try:
             topics = [
                 TopicInfo(
@@ -166,6 +177,7 @@ def write_metadata(bag_dir: str | os.PathLike, metadata: BagMetadata) -> Path:
 
 
 def read_metadata(bag_dir: str | os.PathLike) -> BagMetadata:
+    """The metadata.yaml of a bag directory; BagReadError if it cannot be read."""
     path = Path(bag_dir) / METADATA_FILE
     try:
         doc = yaml.safe_load(path.read_text(encoding="utf-8"))

@@ -11,6 +11,8 @@ from snake_record.errors import BagConfigError
 
 
 class PlaybackClock:
+    """The bag time of a wall time at a playback rate, pausable."""
+
     def __init__(self, start_bag_ns: int, now_ns: int, rate: float = 1.0, paused: bool = False):
         if not rate > 0.0 or rate != rate or rate == float("inf"):
             raise BagConfigError(f"playback rate must be a finite number > 0, not {rate}")
@@ -21,6 +23,7 @@ class PlaybackClock:
 
     @property
     def paused(self) -> bool:
+        """Whether bag time stands still."""
         return self._paused
 
     def bag_time(self, now_ns: int) -> int:
@@ -36,11 +39,13 @@ class PlaybackClock:
         return self._anchor_wall + round((bag_ns - self._anchor_bag) / self.rate)
 
     def pause(self, now_ns: int) -> None:
+        """Stop bag time at now_ns."""
         if not self._paused:
             self._anchor_bag = self.bag_time(now_ns)
             self._paused = True
 
     def resume(self, now_ns: int) -> None:
+        """Let bag time run on from where it was paused."""
         if self._paused:
             self._anchor_wall = now_ns
             self._paused = False
@@ -51,6 +56,7 @@ class PlaybackClock:
         self._anchor_wall = now_ns
 
     def set_rate(self, rate: float, now_ns: int) -> None:
+        """Change the rate from now_ns on; BagConfigError if not finite > 0."""
         if not rate > 0.0 or rate == float("inf"):
             raise BagConfigError(f"playback rate must be a finite number > 0, not {rate}")
         self.jump(self.bag_time(now_ns), now_ns)

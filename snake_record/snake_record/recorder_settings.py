@@ -97,4 +97,5 @@ def parse_custom_data(items: list[str]) -> dict[str, str]:
 
 
 def default_bag_name() -> str:
+    """A bag name from the local time, as ros2 bag record names it."""
     return datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")

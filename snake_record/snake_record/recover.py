@@ -30,6 +30,8 @@ from snake_record.qos import load_profiles
 
 @dataclass
 class FileReport:
+    """What recovery found in one MCAP file."""
+
     path: str
     was_complete: bool
     messages: int
@@ -38,16 +40,20 @@ class FileReport:
 
 @dataclass
 class RecoveryReport:
+    """What recovery did to a bag: per file, and the metadata it rewrote."""
+
     bag_dir: str
     files: list[FileReport] = field(default_factory=list)
     metadata: BagMetadata | None = None
 
     @property
     def rewritten(self) -> list[str]:
+        """The files recovery rewrote (those that were incomplete)."""
         return [f.path for f in self.files if not f.was_complete]
 
 
 def mcap_files(bag_dir: Path) -> list[Path]:
+    """The MCAP files of a bag directory in index order; BagReadError if none."""
     files = sorted(bag_dir.glob("*.mcap"), key=lambda p: (_file_index(p), p.name))
     if not files:
         raise BagReadError(f"no .mcap files in {bag_dir}")

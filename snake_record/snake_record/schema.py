@@ -80,6 +80,7 @@ def msg_dependencies(text: str, package: str) -> set[str]:
 
 
 def idl_dependencies(text: str) -> set[str]:
+    """The files an IDL definition includes."""
     return {m.group(1) for m in _IDL_INCLUDE.finditer(text)}
 
 

@@ -43,11 +43,14 @@ def named_topics(params: Mapping) -> list[str]:
 
 
 def is_hidden(topic: str) -> bool:
+    """Whether a topic is hidden (a name part starting with '_')."""
     return any(part.startswith("_") for part in topic.split("/"))
 
 
 @dataclass(frozen=True)
 class TopicSelection:
+    """Which topics to record or play: names, a regex or all, less exclusions."""
+
     topics: tuple[str, ...] = ()
     regex: str = ""
     all: bool = False
@@ -73,6 +76,7 @@ class TopicSelection:
         object.__setattr__(self, "_compiled", tuple(compiled))
 
     def wants(self, topic: str) -> bool:
+        """Whether a topic is selected."""
         include, exclude = self._compiled
         if topic in self.exclude or (exclude is not None and exclude.fullmatch(topic)):
             return False

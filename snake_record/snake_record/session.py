@@ -28,6 +28,8 @@ MAX_BEFORE_CLOCK = 100_000  # messages kept while use_sim_time has no /clock yet
 
 
 class State(str, Enum):
+    """The recording session's state (published in the recorder's status)."""
+
     RECORDING = "recording"
     PAUSED = "paused"
     STOPPED = "stopped"
@@ -35,6 +37,8 @@ class State(str, Enum):
 
 
 class Write(NamedTuple):
+    """One message to write to the bag."""
+
     topic: str
     data: bytes
     log_time: int  # ns
@@ -61,6 +65,7 @@ class TopicRecord:
 
     @property
     def lost(self) -> int:
+        """Messages lost on the topic, failed writes included."""
         # Sequence gaps and the middleware's lost events may see the same loss: the larger.
         return max(self.lost_events, self.gaps.lost) + self.write_lost
 
@@ -91,6 +96,7 @@ class RecordingSession:
 
     # topics ---------------------------------------------------------------------------
     def add(self, topic: str, record: TopicRecord) -> TopicRecord:
+        """Start keeping a topic's record."""
         record.step = topic in self.step_topics
         self.topics[topic] = record
         return record
@@ -109,6 +115,7 @@ class RecordingSession:
         self.topics[topic].lost_events += count
 
     def write_failed(self, topic: str) -> None:
+        """Count a message of topic that could not be written."""
         self.topics[topic].write_lost += 1
 
     # messages -------------------------------------------------------------------------
@@ -191,6 +198,7 @@ class RecordingSession:
 
     # state machine ------------------------------------------------------------------
     def started(self, paused: bool = False) -> None:
+        """The bag is open: recording, or paused if asked."""
         self.state = State.PAUSED if paused else State.RECORDING
 
     def fail(self, reason: str) -> bool:
@@ -208,6 +216,7 @@ class RecordingSession:
         return None
 
     def stopped(self) -> None:
+        """The recording ended (a failure stays a failure)."""
         if self.state is not State.FAILED:
             self.state = State.STOPPED
 
@@ -219,6 +228,7 @@ class RecordingSession:
         return None
 
     def resume(self) -> str | None:
+        """Recording again after a pause; why not, or None."""
         if self.state is not State.PAUSED:
             return f"cannot resume: {self.state.value}"
         self.state = State.RECORDING
@@ -226,6 +236,7 @@ class RecordingSession:
 
     # status -------------------------------------------------------------------------
     def lost(self) -> dict[str, int]:
+        """Messages lost per topic."""
         return {topic: r.lost for topic, r in sorted(self.topics.items())}
 
     def status(self, stats: dict, bag: str = "", file: str = "") -> tuple[Level, str, dict]:

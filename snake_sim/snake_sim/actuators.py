@@ -32,6 +32,8 @@ LINEAR_STALL_CURRENT = 0.46
 
 @dataclass(frozen=True)
 class Limits:
+    """The actuators' torque, force and speed limits at the supply voltage."""
+
     tau_max: float  # N m
     omega_max: float  # rad/s
     force_max: float  # N, linear actuator
@@ -41,6 +43,7 @@ class Limits:
 
     @property
     def servo_scale(self) -> float:
+        """The servos' supply over their rated voltage."""
         return self.voltage / SERVO_RATED_VOLTAGE
 
 

@@ -33,6 +33,8 @@ RUNAWAY_SPEED = 0.5  # m/s: cap when no force balance exists (falling robot)
 
 @dataclass
 class Balance:
+    """The axial equilibrium of the decoupled statics: shift, contact speeds and forces."""
+
     shift: float  # X, m
     velocity: np.ndarray  # m/s per contact
     force: np.ndarray  # N per contact along x (friction on the contact)
@@ -47,6 +49,7 @@ def solve_balance(
     external: float,
     dt: float,
 ) -> Balance:
+    """The axial shift at which the contacts' friction balances the external force."""
     u = np.asarray(u, dtype=float)
     normal = np.asarray(normal, dtype=float)
     cap = law.static_coefficient() * normal

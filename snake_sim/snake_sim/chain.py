@@ -13,10 +13,12 @@ import numpy as np
 
 
 def headings(theta0: float, q: np.ndarray) -> np.ndarray:
+    """Module headings phi_k from the first module's theta0 and the revolute joints."""
     return theta0 + np.concatenate(([0.0], np.cumsum(q)))
 
 
 def segment_lengths(length: float, s: np.ndarray) -> np.ndarray:
+    """Each module's length along the chain with its linear joint's protrusion."""
     return length + np.concatenate((s, [0.0]))
 
 

@@ -34,6 +34,8 @@ REAR_SLACK = 1e-6  # m
 
 @dataclass
 class Lateral:
+    """The lateral solution of the decoupled statics: pose, wall forces, torques."""
+
     y0: float
     theta0: float
     q: np.ndarray  # revolute positions after the walls
@@ -56,6 +58,7 @@ def solve_lateral(
     active: list[int] | None = None,
     iterations: int = 2,
 ) -> Lateral:
+    """Joint angles and wall forces with the walls in the way (decoupled statics)."""
     n_points = 2 * (q.size + 1)
     q = q.copy()
     rigid = np.array([RIGID_WEIGHT * stiffness / length**2, RIGID_WEIGHT * stiffness])

@@ -39,6 +39,7 @@ class Memory:
 
     @classmethod
     def fresh(cls, n: int) -> Memory:
+        """The memory of a body of n modules at rest, before its first step."""
         z = 4 * n - 1  # maximal coordinates of the step (coupled.step)
         rest = np.ones(2 * n, bool)
         zero = np.zeros(2 * n)
@@ -47,6 +48,8 @@ class Memory:
 
 @dataclass
 class Coupled:
+    """One coupled step's outcome: motion, joint and contact forces, solver status."""
+
     dz: np.ndarray
     torque: np.ndarray  # (N-1,) servo torque, N m
     linear_force: np.ndarray  # (N-1,) linear joint force, N (> 0 pushing apart)

@@ -25,6 +25,8 @@ WITH_STATIC = frozenset({FrictionModel.STICTION, FrictionModel.STRIBECK})  # eq.
 
 @dataclass(frozen=True)
 class FrictionLaw:
+    """A friction law (friction.* parameters): model and coefficients, checked."""
+
     model: str
     mu_coulomb: float
     mu_static: float

@@ -33,6 +33,8 @@ RUNAWAY_SPEED = 0.1  # m/s: modules this fast (8x the actuators' speed) are fall
 
 @dataclass(frozen=True)
 class SimConfig:
+    """Everything the simulation needs, built from the parameters (from_params)."""
+
     module_count: int
     module_length: float
     module_mass: float
@@ -100,6 +102,7 @@ class SimConfig:
 
     @property
     def joint_names(self) -> list[str]:
+        """The joint names, revolute block then linear block."""
         return joint_names(self.module_count)
 
     @property
@@ -226,13 +229,16 @@ class SnakeSim:
 
     @property
     def time(self) -> float:
+        """Sim time of the model, s."""
         return self._state.time
 
     @property
     def snapshot(self) -> Snapshot:
+        """The state after the last step."""
         return self._snapshot
 
     def range_reading(self) -> float:
+        """A head range reading for the current pose, noise drawn."""
         return self.config.sensor.measure(self._snapshot.head_x, self._rng)
 
     # the step ------------------------------------------------------------------

@@ -39,6 +39,8 @@ SHAPES = pipe_geometry.SHAPES
 
 @dataclass(frozen=True)
 class Pipe:
+    """The pipe's shape, size and slope, and how a module sits in it."""
+
     shape: str
     diameter: float
     slope_deg: float
@@ -73,10 +75,12 @@ class Pipe:
 
     @property
     def slope(self) -> float:
+        """The pipe's slope, rad."""
         return math.radians(self.slope_deg)
 
     @property
     def radius(self) -> float:
+        """Half the diameter, m."""
         return 0.5 * self.diameter
 
     @property
@@ -94,6 +98,7 @@ class Pipe:
 
     @property
     def fits(self) -> bool:
+        """Whether a module fits the cross-section."""
         if self.shape == PipeShape.RECTANGULAR:
             return self.module_width < self.diameter
         r, half_w = self.radius, 0.5 * self.module_width

@@ -54,6 +54,7 @@ class Rows:
 
     @classmethod
     def of(cls, m, n: int) -> Rows:
+        """Sparse rows of a dense matrix (or None: no rows; Rows: itself)."""
         if m is None:
             return cls(np.zeros(0, int), np.zeros(0, int), np.zeros(0), 0)
         if isinstance(m, Rows):
@@ -68,6 +69,7 @@ class Rows:
         return Rows(self.row, self.col, self.val * (f[self.row] if f.ndim else f), self.count)
 
     def stacked(self, *others: Rows) -> Rows:
+        """These rows with others below them."""
         rows, cols, vals, count = [self.row], [self.col], [self.val], self.count
         for o in others:
             rows.append(o.row + count)
@@ -77,11 +79,14 @@ class Rows:
         return Rows(np.concatenate(rows), np.concatenate(cols), np.concatenate(vals), count)
 
     def dot(self, x: np.ndarray) -> np.ndarray:
+        """Each row's product with x."""
         return np.bincount(self.row, weights=self.val * x[self.col], minlength=self.count)
 
 
 @dataclass
 class StepProblem:
+    """The step's convex program: a quadratic in dz with contact, spring and equality terms."""
+
     hessian: object  # (n, n), symmetric (both triangles) positive definite
     gradient: np.ndarray  # (n,)
     floor_jx: object = None  # (C, n) x displacement of each floor contact
@@ -106,6 +111,8 @@ class StepProblem:
 
 @dataclass
 class StepSolution:
+    """The program's solution: dz, every force, and the solver's status and iterations."""
+
     dz: np.ndarray
     floor_force: np.ndarray  # (C, 2) friction force on each floor contact
     wall_force: np.ndarray  # (W,) normal force, >= 0, along -normal
@@ -174,9 +181,11 @@ class Conic:
 
     @property
     def shape(self) -> tuple[int, int]:
+        """(constraint rows, variables) of the program."""
         return self.b.size, self.q.size
 
     def cones(self) -> list:
+        """Clarabel's cones of the constraint rows, in order."""
         cones = []
         if self.zero:
             cones.append(clarabel.ZeroConeT(self.zero))

@@ -10,6 +10,8 @@ import numpy as np
 
 @dataclass(frozen=True)
 class RangeSensor:
+    """The head's range sensor: distance to a target along the pipe, with noise."""
+
     target_x: float  # m, x of the pipe end or obstacle in the pipe frame
     min_range: float
     max_range: float

@@ -40,6 +40,8 @@ class Event(Enum):
 
 @dataclass(frozen=True)
 class LockSettings:
+    """The fast mode's timings and counts (sim.* parameters)."""
+
     dt: float  # s of sim time per step
     command_period: float  # s of sim time between the commander's commands
     lock_timeout: float  # s of wall time for a due command
@@ -71,6 +73,8 @@ class LockSettings:
 
 @dataclass(frozen=True)
 class Verdict:
+    """What the node does after one poll of the step lock."""
+
     step: bool = False  # advance sim time by one step now
     repeat_clock: bool = False  # publish /clock at the current time again
     # ... and the step's outputs: a consumer has not reported at all yet, so it may have

@@ -61,6 +61,7 @@ class CscPattern:
 
     @classmethod
     def of(cls, rows, cols, shape) -> CscPattern:
+        """The pattern of (row, col) triplets in a matrix of shape."""
         m, ncol = shape
         key = np.asarray(cols, np.int64) * max(m, 1) + np.asarray(rows, np.int64)
         unique, slot = np.unique(key, return_inverse=True)
@@ -68,6 +69,7 @@ class CscPattern:
         return cls(np.array(rows), np.array(cols), shape, slot, unique % max(m, 1), indptr)
 
     def matches(self, rows, cols, shape) -> bool:
+        """Whether triplets and shape are those of this pattern."""
         return (
             shape == self.shape
             and rows.shape == self.rows.shape
@@ -76,9 +78,11 @@ class CscPattern:
         )
 
     def data(self, vals) -> np.ndarray:
+        """The CSC data of the triplets' values."""
         return np.bincount(self.slot, weights=vals, minlength=self.indices.size)
 
     def matrix(self, vals) -> sparse.csc_matrix:
+        """The CSC matrix of the triplets' values."""
         return sparse.csc_matrix((self.data(vals), self.indices, self.indptr), shape=self.shape)
 
 

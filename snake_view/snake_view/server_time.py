@@ -52,6 +52,7 @@ class ServerTime:
 
     @property
     def simulated(self) -> bool:
+        """Whether the graph has a /clock (server time is sim time)."""
         return self.clock_ns is not None
 
     def on_clock(self, clock_ns: int, wall_ns: int) -> tuple[int | None, bool]:

@@ -77,9 +77,11 @@ class TopicBook:
         return plan
 
     def offer(self, topic: str, type_name: str) -> None:
+        """A topic is offered with a type."""
         self.offered[topic] = type_name
 
     def withdraw(self, topic: str) -> None:
+        """A topic is offered no more."""
         self.offered.pop(topic, None)
 
     def refuse(self, topic: str, types: tuple[str, ...]) -> None:
