@@ -159,22 +159,6 @@ def test_no_module_restates_the_table(name, path):
     assert not found, "\n".join(found)
 
 
-@pytest.mark.parametrize(
-    "snippet",
-    [
-        'surface = values.get("pipe.surface", "dry")',
-        'DEFAULTS = {"robot.module_length": 0.13}',
-        'MODELS = ("coulomb", "viscous", "stiction", "stribeck")',
-        'BOUNDS = {"mu_viscous": (0.0, 1000.0)}',
-        "@dataclass\nclass C:\n    x: float = 0.5\n    def __post_init__(self):\n"
-        '        check_fields(self, "", ())',
-        "@dataclass\nclass Limits:\n    servo_torque: float = 0.939",
-    ],
-)
-def test_the_scan_finds_each_form(snippet):
-    assert restatements("x.py", ast.parse(snippet))
-
-
 def test_the_scan_lets_overrides_and_subsets_through():
     snippet = (
         'GRAPH = {"gait.closed_loop": False}\n'  # not the default: an override
@@ -239,17 +223,30 @@ def test_no_module_writes_a_closed_set_as_bare_strings(name, path):
     assert not found, "\n".join(found)
 
 
+# (scan, a snippet it must flag)
+FORMS = [
+    (restatements, 'surface = values.get("pipe.surface", "dry")'),
+    (restatements, 'DEFAULTS = {"robot.module_length": 0.13}'),
+    (restatements, 'MODELS = ("coulomb", "viscous", "stiction", "stribeck")'),
+    (restatements, 'BOUNDS = {"mu_viscous": (0.0, 1000.0)}'),
+    (
+        restatements,
+        "@dataclass\nclass C:\n    x: float = 0.5\n    def __post_init__(self):\n"
+        '        check_fields(self, "", ())',
+    ),
+    (restatements, "@dataclass\nclass Limits:\n    servo_torque: float = 0.939"),
+    (bare_closed_sets, 'PRESS, TOUCH, RELEASE = "press", "touch", "release"'),
+    (bare_closed_sets, 'PHASES = ("push", "return")'),
+    (bare_closed_sets, 'HISTORY = frozenset({"keep_last", "keep_all"})'),
+    (bare_closed_sets, 'COUPLED = "coupled"\nDECOUPLED = "decoupled"'),
+]
+
+
 @pytest.mark.parametrize(
-    "snippet",
-    [
-        'PRESS, TOUCH, RELEASE = "press", "touch", "release"',
-        'PHASES = ("push", "return")',
-        'HISTORY = frozenset({"keep_last", "keep_all"})',
-        'COUPLED = "coupled"\nDECOUPLED = "decoupled"',
-    ],
+    ("scan", "snippet"), FORMS, ids=[f"{s.__name__}-{i}" for i, (s, _) in enumerate(FORMS)]
 )
-def test_the_closed_set_scan_finds_each_form(snippet):
-    assert bare_closed_sets("x.py", ast.parse(snippet))
+def test_each_scan_finds_each_form(scan, snippet):
+    assert scan("x.py", ast.parse(snippet))
 
 
 def test_the_closed_set_scan_lets_single_names_paths_and_listed_vocabularies_through():
