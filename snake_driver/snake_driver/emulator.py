@@ -29,11 +29,12 @@ import socket
 import sys
 import time
 import tty
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 from snake_common.params import ROBOT, ParameterError, parse_assignment, resolve
 
+from snake_driver.emulator_client import Command
 from snake_driver.firmware import ModuleBus
 from snake_driver.servo import ActuatorLimits
 from snake_driver.timing import DEFAULT_BAUD, BusTiming
@@ -51,9 +52,11 @@ class Faults:
     latency_ms: float = 0.0  # extra delay of every reply (adapter, USB)
 
     def update(self, values: dict) -> None:
-        """Set the faults given by name; ValueError on an unknown one or a bad value."""
+        """Set the faults given by name; ValueError on an unknown one or a bad value, and
+        then none is set (a request is taken whole or not at all)."""
+        checked = {}
         for key, value in values.items():
-            if key not in ("corrupt_rate", "drop_rate", "silent", "latency_ms"):
+            if key not in {f.name for f in fields(self)}:
                 raise ValueError(f"unknown fault {key!r}")
             if key == "silent":
                 value = sorted(int(v) for v in value)
@@ -61,6 +64,8 @@ class Faults:
                 raise ValueError(f"{key} {value} out of range")
             else:
                 value = float(value)
+            checked[key] = value
+        for key, value in checked.items():
             setattr(self, key, value)
 
 
@@ -290,25 +295,25 @@ class Emulator:
         try:
             request = json.loads(line)
             name = request.pop("cmd")
-            if name == "stats":
+            if name == Command.STATS:
                 return {"ok": True, **self.stats()}
-            if name == "faults":
+            if name == Command.FAULTS:
                 self.faults.update(request)
                 return {"ok": True, "faults": asdict(self.faults)}
-            if name == "unplug":
+            if name == Command.UNPLUG:
                 if self.master is not None:
                     self.unplug()
                 return {"ok": True}
-            if name == "replug":
+            if name == Command.REPLUG:
                 if self.master is None:
                     self.plug()
                     self.counters.replugs += 1
                 return {"ok": True, "pty": self.pty_path}
-            if name == "modules":
+            if name == Command.MODULES:
                 return {"ok": True, "modules": self.modules()}
-            if name == "set":
+            if name == Command.SET:
                 return self.set_environment(request)
-            if name == "clear_applied":
+            if name == Command.CLEAR_APPLIED:
                 for module in self.bus.modules:
                     module.applied.clear()
                 return {"ok": True}
