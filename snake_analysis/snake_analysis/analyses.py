@@ -12,33 +12,34 @@ from enum import StrEnum
 from pathlib import Path
 
 import numpy as np
+from snake_common.params import names
 
 from snake_analysis import creep, locomotion, measurement, plots, stability
 from snake_analysis import friction as fr
 from snake_analysis.recording import Recording, RecordingError
-from snake_analysis.results import SCHEMA_VERSION
+from snake_analysis.results import SCHEMA_VERSION, Kind
 from snake_analysis.run_parameters import assumed_warnings
 from snake_analysis.run_parameters import parameter as _param
+from snake_analysis.run_warnings import WarningKind
 
 G = 9.80665  # standard gravity, m/s^2
 
 
-class Kind(StrEnum):
-    """The experiments, each with its analysis (docs/experiments.md)."""
+class Role(StrEnum):
+    """A run's role in its experiment besides the measurement itself (the runner's
+    condition "role", stored in the bag)."""
 
-    LOCOMOTION = "locomotion"
-    FRICTION = "friction"
-    RECTILINEAR = "rectilinear"
-    STABILITY = "stability"
+    CALIBRATION = "calibration"  # the friction profile without load
+    CREEP = "creep"  # every joint held on a slope
 
 
-KINDS = tuple(k.value for k in Kind)
+KINDS = names(Kind)
 # The topics (short names) each analysis reads.
 NEEDS = {
-    "locomotion": ("gait_state", "body_state", "head_range", "joint_states", "joint_commands"),
-    "friction": ("body_state", "module_states", "joint_states", "joint_commands", "head_range"),
-    "rectilinear": ("gait_state", "body_state", "head_range"),
-    "stability": ("gait_state", "body_state", "module_states"),
+    Kind.LOCOMOTION: ("gait_state", "body_state", "head_range", "joint_states", "joint_commands"),
+    Kind.FRICTION: ("body_state", "module_states", "joint_states", "joint_commands", "head_range"),
+    Kind.RECTILINEAR: ("gait_state", "body_state", "head_range"),
+    Kind.STABILITY: ("gait_state", "body_state", "module_states"),
 }
 # Firgelli L12 (100:1, 6 V class): 42 N at the stall current of 0.46 A; the
 # current-to-force estimate of the real robot (docs/experiments.md).
@@ -81,7 +82,7 @@ def analyse_locomotion(recordings: Sequence[Recording], out: Path) -> dict:
         raise RecordingError("locomotion analyses one bag")
     rec = recordings[0]
     results = locomotion.analyse(rec)
-    summary = _base("locomotion", recordings)
+    summary = _base(Kind.LOCOMOTION, recordings)
     summary.update(locomotion.summarise(results))
     figures = []
     if rec.joint_states is not None or rec.joint_commands is not None:
@@ -175,7 +176,7 @@ def is_calibration(rec: Recording) -> bool:
     """A no-load calibration run of the friction profile: stored so by snake-experiment
     friction, or a bag recorded elsewhere whose directory name starts with
     "calibration"."""
-    return rec.condition.get("role") == "calibration" or rec.name.startswith("calibration")
+    return rec.condition.get("role") == Role.CALIBRATION or rec.name.startswith("calibration")
 
 
 # A sweep level slower than this many creep widths feels the ramp (docs/experiments.md).
@@ -185,7 +186,7 @@ CREEP_RAMP_WIDTHS = 3.0
 def is_creep(rec: Recording) -> bool:
     """The creep test's run (every joint held on a slope): stored so by snake-experiment
     friction --creep-seconds, or a bag whose directory name starts with "creep"."""
-    return rec.condition.get("role") == "creep" or rec.name.startswith("creep")
+    return rec.condition.get("role") == Role.CREEP or rec.name.startswith("creep")
 
 
 def analyse_friction(recordings: Sequence[Recording], out: Path, criterion: str = "bic") -> dict:
@@ -254,7 +255,7 @@ def _friction_chain(recordings, runs, calibration, out: Path, criterion: str) ->
         linear_force=float(_param(rec, "robot.linear_force")),
         criterion=criterion,
     )
-    summary = _base("friction", recordings)
+    summary = _base(Kind.FRICTION, recordings)
     summary.update(chain.result.to_dict())
     summary["measurement"] = chain.summary
     summary["force_source"] = [chain.summary["force_source"]]
@@ -285,7 +286,7 @@ def _friction_samples(recordings: Sequence[Recording], out: Path, criterion: str
     if moving.sum() < 10:
         raise RecordingError("the head module hardly moved: no friction data")
     result = fr.analyse(v[moving], f[moving], n[moving], criterion=criterion)
-    summary = _base("friction", recordings)
+    summary = _base(Kind.FRICTION, recordings)
     summary.update(result.to_dict())
     summary["force_source"] = sorted(sources)
     summary["normal_force_N"] = float(np.median(n[moving]))
@@ -305,7 +306,7 @@ def _friction_samples(recordings: Sequence[Recording], out: Path, criterion: str
 def analyse_rectilinear(recordings: Sequence[Recording], out: Path) -> dict:
     """The rectilinear experiment's summary and figures: one bag per surface, travel against the
     ideal."""
-    summary = _base("rectilinear", recordings)
+    summary = _base(Kind.RECTILINEAR, recordings)
     runs, curves, ideal = [], {}, {}
     for rec in recordings:
         surface = str(rec.parameters.get("pipe.surface") or rec.name)
@@ -360,7 +361,7 @@ def analyse_stability(
     failed: Sequence[dict] = (),
 ) -> dict:
     """failed: conditions whose run broke off ({pipe, slope_deg, voltage, curve, error})."""
-    summary = _base("stability", recordings)
+    summary = _base(Kind.STABILITY, recordings)
     conditions, traces, notes = [], {}, []
     for cond in failed:
         conditions.append({**cond, "stable": None, "max_anchor_displacement_m": None})
@@ -373,7 +374,9 @@ def analyse_stability(
         try:
             rear, guessed = stability.rear_modules(rec)
             if guessed:
-                notes.append({"kind": "missing_anchor_roles", "bag": rec.name, "message": guessed})
+                notes.append(
+                    {"kind": WarningKind.MISSING_ANCHOR_ROLES, "bag": rec.name, "message": guessed}
+                )
             res = stability.analyse(rec, limit, rear)
         except RecordingError as exc:
             # One condition without a holding interval does not void the sweep.
@@ -421,8 +424,8 @@ def analyse_stability(
 
 
 def analyse(kind: str, recordings: Sequence[Recording], out: Path, **kw) -> dict:
-    """Run the analysis of `kind` on recordings, write its figures and summary under out; return
-    the summary."""
+    """Run the analysis of `kind` on recordings, writing its figures and summary under
+    out; return the summary."""
     if kind not in KINDS:
         raise ValueError(f"unknown analysis {kind!r} (one of {', '.join(KINDS)})")
     if not recordings:
@@ -432,10 +435,10 @@ def analyse(kind: str, recordings: Sequence[Recording], out: Path, **kw) -> dict
     for rec in recordings:  # this analysis' assumptions only, however often a recording is used
         rec.assumed.clear()
     summary = {
-        "locomotion": analyse_locomotion,
-        "friction": analyse_friction,
-        "rectilinear": analyse_rectilinear,
-        "stability": analyse_stability,
+        Kind.LOCOMOTION: analyse_locomotion,
+        Kind.FRICTION: analyse_friction,
+        Kind.RECTILINEAR: analyse_rectilinear,
+        Kind.STABILITY: analyse_stability,
     }[kind](recordings, out, **kw)
     # The run's other warnings (lost messages, lock-step breaks) are the caller's to add.
     summary["warnings"] = assumed_warnings(recordings)

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
 
@@ -35,6 +36,13 @@ G = 9.80665  # standard gravity, m/s^2
 L12_STALL_CURRENT_A = 0.46  # Firgelli L12 (100:1, 6 V class) at its 42 N maximum
 JOINT = "lin_1"
 AT_REST_M_S = 1e-4
+
+
+class ForceSource(StrEnum):
+    """What the chain's force is read from."""
+
+    CURRENT = "current"  # the linear actuator's current less its no-load current
+    EFFORT = "effort"  # joint_states' effort of lin_1 (a driver that reports force)
 
 
 @dataclass(frozen=True)
@@ -161,13 +169,14 @@ def analyse(
     slope_deg: float,
     linear_force: float,
     criterion: str = "bic",
-    force_source: str = "current",
+    force_source: ForceSource = ForceSource.CURRENT,
 ) -> ChainResult:
     """Fit the laws to the chain's speed levels; report the errors against body_state."""
     run = samples(rec)
     cal = samples(calibration) if calibration is not None else None
     normal = mass * G * math.cos(math.radians(slope_deg))
-    if force_source == "effort":
+    force_source = ForceSource(force_source)  # ValueError for any other
+    if force_source == ForceSource.EFFORT:
         if run.effort is None:
             raise RecordingError(f"{rec.name}: joint_states carries no effort for {JOINT}")
         force = np.sign(run.velocity) * np.abs(run.effort)

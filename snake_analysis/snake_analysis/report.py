@@ -15,6 +15,8 @@ from typing import TextIO
 
 from snake_common.params import BY_NAME
 
+from snake_analysis.results import Kind
+
 
 def _mm(value) -> str:
     return "-" if value is None else f"{1e3 * value:.1f}"
@@ -194,10 +196,10 @@ def stability(summary: dict) -> list[str]:
 
 
 SECTIONS = {
-    "locomotion": locomotion,
-    "rectilinear": rectilinear,
-    "friction": friction,
-    "stability": stability,
+    Kind.LOCOMOTION: locomotion,
+    Kind.RECTILINEAR: rectilinear,
+    Kind.FRICTION: friction,
+    Kind.STABILITY: stability,
 }
 
 

@@ -6,6 +6,7 @@ import json
 import math
 import os
 import tempfile
+from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
@@ -13,6 +14,16 @@ import numpy as np
 
 SCHEMA_VERSION = 1
 SUMMARY_FILE = "summary.json"
+
+
+class Kind(StrEnum):
+    """The experiments, each with its analysis (docs/experiments.md): a summary's
+    "experiment"."""
+
+    LOCOMOTION = "locomotion"
+    FRICTION = "friction"
+    RECTILINEAR = "rectilinear"
+    STABILITY = "stability"
 
 
 def plain(value: Any) -> Any:

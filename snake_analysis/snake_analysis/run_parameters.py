@@ -17,6 +17,7 @@ from typing import Any
 from snake_common.params import BY_NAME
 
 from snake_analysis.recording import Recording
+from snake_analysis.run_warnings import WarningKind
 
 
 def _missing(value: Any) -> bool:
@@ -57,7 +58,7 @@ def assumed_warnings(recordings: Sequence[Recording]) -> list[dict]:
         )
         found.append(
             {
-                "kind": "assumed_parameters",
+                "kind": WarningKind.ASSUMED_PARAMETERS,
                 "bag": rec.name,
                 "parameters": dict(sorted(rec.assumed.items())),
                 "message": f"the table's defaults were assumed, as {_why(rec)}: {values}",

@@ -11,15 +11,34 @@ unless `--allow-loss` says to: a fit across a gap would not say it had one.
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
+from enum import StrEnum
 from pathlib import Path
 
+
+class WarningKind(StrEnum):
+    """A warning's "kind" in summary.json (docs/results.md)."""
+
+    LOST_MESSAGES = "lost_messages"
+    # kinematic_sim's /diagnostics counters of the same names (docs/kinematic_sim.md)
+    LOCK_TIMEOUTS = "lock_timeouts"
+    CONSUMER_TIMEOUTS = "consumer_timeouts"
+    FIRST_COMMAND_TIMEOUTS = "first_command_timeouts"
+    SOLVER_FAILED_STEPS = "solver_failed_steps"
+    UNANALYSABLE = "unanalysable"
+    UNREADABLE_DIAGNOSTICS = "unreadable_diagnostics"
+    ASSUMED_PARAMETERS = "assumed_parameters"
+    MISSING_ANCHOR_ROLES = "missing_anchor_roles"
+
+
 SIM_STATUS = "kinematic_sim: model"
-# kinematic_sim's diagnostics counters (docs/kinematic_sim.md) and what each means.
+# kinematic_sim's diagnostics counters that are warnings, and what each means.
 SIM_COUNTERS = {
-    "lock_timeouts": "steps taken without the commander's command (not lockstep)",
-    "consumer_timeouts": "steps taken before a consumer (the recorder) had taken the last one",
-    "first_command_timeouts": "a commander that sent no first command in time",
-    "solver_failed_steps": "steps whose statics the solver did not solve (unconverged)",
+    WarningKind.LOCK_TIMEOUTS: "steps taken without the commander's command (not lockstep)",
+    WarningKind.CONSUMER_TIMEOUTS: (
+        "steps taken before a consumer (the recorder) had taken the last one"
+    ),
+    WarningKind.FIRST_COMMAND_TIMEOUTS: "a commander that sent no first command in time",
+    WarningKind.SOLVER_FAILED_STEPS: ("steps whose statics the solver did not solve (unconverged)"),
 }
 
 
@@ -33,13 +52,13 @@ def bag_warnings(bag: Path) -> list[dict]:
     try:
         statuses = last_statuses(bag)
     except BagError as exc:
-        return [{"kind": "unreadable_diagnostics", "bag": name, "message": str(exc)}]
+        return [{"kind": WarningKind.UNREADABLE_DIAGNOSTICS, "bag": name, "message": str(exc)}]
     found = []
     for r in recorder_losses(statuses):
         for topic, count in sorted(r.per_topic.items()):
             found.append(
                 {
-                    "kind": "lost_messages",
+                    "kind": WarningKind.LOST_MESSAGES,
                     "bag": name,
                     "topic": topic,
                     "count": count,
@@ -47,7 +66,7 @@ def bag_warnings(bag: Path) -> list[dict]:
                 }
             )
         if r.total and not r.per_topic:
-            found.append({"kind": "lost_messages", "bag": name, "count": r.total,
+            found.append({"kind": WarningKind.LOST_MESSAGES, "bag": name, "count": r.total,
                           "message": f"{r.total} message(s) lost"})  # fmt: skip
     sim = statuses.get(SIM_STATUS, {})
     for key, meaning in SIM_COUNTERS.items():
@@ -61,7 +80,7 @@ def bag_warnings(bag: Path) -> list[dict]:
 def unanalysable(failed: Iterable[dict]) -> list[dict]:
     """Warnings for conditions that failed to run (the runner's `failed` entries)."""
     return [
-        {"kind": "unanalysable", "bag": f.get("bag", ""), "message": f.get("error", "")}
+        {"kind": WarningKind.UNANALYSABLE, "bag": f.get("bag", ""), "message": f.get("error", "")}
         for f in failed
     ]
 
@@ -74,7 +93,7 @@ def collect(bags: Sequence[Path], failed: Iterable[dict] = ()) -> list[dict]:
 
 def lossy(warnings: Iterable[dict]) -> list[str]:
     """The bags with lost messages, in order."""
-    return list(dict.fromkeys(w["bag"] for w in warnings if w["kind"] == "lost_messages"))
+    return list(dict.fromkeys(w["bag"] for w in warnings if w["kind"] == WarningKind.LOST_MESSAGES))
 
 
 def format_warnings(warnings: Sequence[dict]) -> list[str]:
@@ -111,7 +130,7 @@ def gate(bags: Sequence[Path], failed: Iterable[dict], allow_loss: bool) -> list
     if refused and not allow_loss:
         raise LossRefused(
             f"not analysed: {', '.join(refused)} lost messages "
-            f"({'; '.join(w['message'] for w in found if w['kind'] == 'lost_messages')}); "
+            f"({'; '.join(w['message'] for w in found if w['kind'] == WarningKind.LOST_MESSAGES)}); "
             "--allow-loss analyses them anyway",
             found,
         )
