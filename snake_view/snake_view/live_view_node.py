@@ -32,7 +32,7 @@ from snake_record.qos import adapt_request_to_offers
 from snake_record.schema import DefinitionSource
 from snake_record.selection import TopicSelection
 
-from snake_view.server_time import SOURCES, ServerTime, clock_ns_from_cdr
+from snake_view.server_time import AUTO, SOURCES, ServerTime, clock_ns_from_cdr
 from snake_view.topics import CLOCK_TOPIC, GraphTopic, LiveViewError, TopicBook
 
 NAME = "live_view"
@@ -50,7 +50,7 @@ SPECS = [
     ),
     ParamSpec("live_view.include_hidden", False, "also offer hidden topics (a part starts with _)"),
     ParamSpec(
-        "live_view.time_source", "auto",
+        "live_view.time_source", AUTO.value,
         "server time: auto = /clock while one is published, else wall time; wall = always wall",
         choices=SOURCES,
     ),
