@@ -9,8 +9,8 @@ forms a restated default takes:
   is a literal instead of table_default(), or any class field named as a
   parameter (`servo_torque: float = 0.939`) whose literal default is that
   parameter's (empty strings and False, the neutral values, aside);
-- a tuple or list spelling out the members of a closed set of snake_common.params
-  (`("dry", "oil", "lubricant")`): names(Surface) instead;
+- a tuple, list or set spelling out the members of a closed set, an Enum of any
+  package (`("dry", "oil", "lubricant")`): names(Surface) instead;
 - a (min, max) pair of a parameter's range written out beside its name.
 
 test_no_module_writes_a_closed_set_as_bare_strings reads the same modules for a
@@ -26,7 +26,6 @@ be a restatement of its own.
 from __future__ import annotations
 
 import ast
-import enum
 import math
 import re
 from pathlib import Path
@@ -58,11 +57,6 @@ TABLE = {
 BY_LAST_NAME: dict[str, list] = {}
 for _spec in TABLE.values():
     BY_LAST_NAME.setdefault(_spec.name.rsplit(".", 1)[-1], []).append(_spec)
-CLOSED_SETS = {
-    cls.__name__: frozenset(m.value for m in cls)
-    for cls in vars(common).values()
-    if isinstance(cls, type) and issubclass(cls, enum.StrEnum) and cls is not enum.StrEnum
-}
 # Entries that set a parameter to what happens to be its default, on purpose: a
 # condition of an experiment, which must not follow the table if its default moves.
 DELIBERATE = {
@@ -90,6 +84,32 @@ def sources():
 
 
 SOURCES = list(sources())
+
+
+def enum_sets(sources) -> dict[str, frozenset[str]]:
+    """The string values of every Enum class of the packages (StrEnum, (str, Enum) or an
+    Enum of strings), read from the source: module:Class -> its values."""
+    found = {}
+    for name, path in sources:
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not (
+                isinstance(node, ast.ClassDef)
+                and {ast.unparse(b) for b in node.bases} & {"StrEnum", "Enum", "enum.Enum"}
+            ):
+                continue
+            values = [
+                item.value.value
+                for item in node.body
+                if isinstance(item, ast.Assign)
+                and isinstance(item.value, ast.Constant)
+                and isinstance(item.value.value, str)
+            ]
+            if len(values) >= 2:
+                found[f"{name}:{node.name}"] = frozenset(values)
+    return found
+
+
+CLOSED_SETS = enum_sets(SOURCES)
 
 
 def _constant(node):
@@ -235,6 +255,8 @@ FORMS = [
         '        check_fields(self, "", ())',
     ),
     (restatements, "@dataclass\nclass Limits:\n    servo_torque: float = 0.939"),
+    (restatements, 'CHOICES = ("coupled", "decoupled")'),  # snake_sim's Statics
+    (restatements, 'GRIPS = {"press", "touch", "release"}'),  # an Enum, not a StrEnum
     (bare_closed_sets, 'PRESS, TOUCH, RELEASE = "press", "touch", "release"'),
     (bare_closed_sets, 'PHASES = ("push", "return")'),
     (bare_closed_sets, 'HISTORY = frozenset({"keep_last", "keep_all"})'),
@@ -274,6 +296,13 @@ def test_every_foreign_vocabulary_listed_is_still_there():
             if isinstance(t, ast.Name)
         }
         assert constant in names_, f"{module} has no {constant}"
+
+
+def test_the_closed_sets_are_the_enums_of_every_package():
+    assert CLOSED_SETS["snake_common/params.py:Surface"] == {"dry", "oil", "lubricant"}
+    assert CLOSED_SETS["snake_sim/settings.py:Statics"] == {"coupled", "decoupled"}
+    assert CLOSED_SETS["snake_record/qos.py:Durability"] >= {"volatile", "transient_local"}
+    assert CLOSED_SETS["snake_gait/concertina.py:Grip"] == {"press", "touch", "release"}
 
 
 def test_every_parameter_has_one_table():
