@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import contextlib
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 from typing import Any, NamedTuple
 
 from snake_common.health import Level
@@ -27,7 +27,7 @@ from snake_record.loss import SequenceGaps
 MAX_BEFORE_CLOCK = 100_000  # messages kept while use_sim_time has no /clock yet
 
 
-class State(str, Enum):
+class State(StrEnum):
     """The recording session's state (published in the recorder's status)."""
 
     RECORDING = "recording"
