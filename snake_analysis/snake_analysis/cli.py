@@ -19,13 +19,20 @@ from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
 from pathlib import Path
 
 from snake_common.domains import NoFreeDomainError, claim_domain_id
-from snake_common.params import ParameterError, joint_names, lookup, parse_assignment, resolve
+from snake_common.params import (
+    GaitPattern,
+    ParameterError,
+    joint_names,
+    lookup,
+    parse_assignment,
+    resolve,
+)
 
 from snake_analysis import analyses, experiments, report, run_warnings
 from snake_analysis import friction as fr
 from snake_analysis.processes import ProcessError
 from snake_analysis.recording import RecordingError
-from snake_analysis.results import write_summary
+from snake_analysis.results import Kind, write_summary
 from snake_analysis.runner import Graph, Progress, RunSpec, experiment_params, known_specs
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -170,10 +177,13 @@ def _hold_drive(seconds, names, label, progress, timeout):
     return drive
 
 
+# The pattern these kinds run, as parameters are written (a plain string, as in a bag).
+RECTILINEAR = GaitPattern.RECTILINEAR.value
+
 # Parameters an experiment sweeps itself, and the flag that sets them instead.
 SWEPT = {
-    "rectilinear": {"pipe.surface": "--surfaces"},
-    "stability": {
+    Kind.RECTILINEAR: {"pipe.surface": "--surfaces"},
+    Kind.STABILITY: {
         "pipe.shape": "--pipes",
         "pipe.slope_deg": "--slopes",
         "supply_voltage": "--voltages",
@@ -189,17 +199,17 @@ def build_runs(args, params: dict, progress: Progress) -> list[RunSpec]:
     for name, flag in SWEPT.get(kind, {}).items():
         if name in params:
             raise UsageError(f"{kind} sweeps {name}: use {flag} instead of --param {name}")
-    if kind == "locomotion":
+    if kind == Kind.LOCOMOTION:
         cycles = args.cycles or 3
         p = experiment_params(params, {})
         pattern = lookup(p, "gait.pattern")
         drive = _locomote_drive(pattern, cycles, "locomotion", progress, timeout)
         return [RunSpec("bag", p, drive, label="locomotion")]
-    if kind == "rectilinear":
+    if kind == Kind.RECTILINEAR:
         cycles = args.cycles or 3
         runs = []
         for surface in args.surfaces:
-            p = experiment_params(params, {"gait.pattern": "rectilinear", "pipe.surface": surface,
+            p = experiment_params(params, {"gait.pattern": RECTILINEAR, "pipe.surface": surface,
                                            "pipe.slope_deg": 0.0,  # the paper's level pipe
                                            "gait.linear_protrusion":
                                            experiments.RECTILINEAR_PROTRUSION})  # fmt: skip
@@ -208,9 +218,9 @@ def build_runs(args, params: dict, progress: Progress) -> list[RunSpec]:
                                                           timeout),
                                 condition={"surface": surface}))  # fmt: skip
         return runs
-    if kind == "friction":
+    if kind == Kind.FRICTION:
         # gait_planner idles here; rectilinear is the pattern that fits four modules.
-        fixed = {"robot.module_count": experiments.FRICTION_MODULES, "gait.pattern": "rectilinear"}
+        fixed = {"robot.module_count": experiments.FRICTION_MODULES, "gait.pattern": RECTILINEAR}
         p = experiment_params(params, fixed)
         values = resolve(p, known_specs())
         profile = experiments.FrictionProfile.build(
@@ -226,7 +236,7 @@ def build_runs(args, params: dict, progress: Progress) -> list[RunSpec]:
         cal = {**p, **experiments.NO_LOAD}
         cal_drive = _friction_drive(profile, names, "calibration", progress, timeout)
         runs = [
-            RunSpec("calibration", cal, cal_drive, condition={"role": "calibration"},
+            RunSpec("calibration", cal, cal_drive, condition={"role": analyses.Role.CALIBRATION.value},
                     gait_remaps=remap, label="calibration"),
             RunSpec("bag", p, drive, gait_remaps=remap, label="friction"),
         ]  # fmt: skip
@@ -234,10 +244,10 @@ def build_runs(args, params: dict, progress: Progress) -> list[RunSpec]:
             # Every joint held where the sim starts: the slope's weight is the only load.
             hold = _hold_drive(args.creep_seconds, names, "creep", progress, timeout)
             creep_p = experiments.creep_params(p, args.creep_slope_deg)
-            runs.append(RunSpec("creep", creep_p, hold, condition={"role": "creep"},
+            runs.append(RunSpec("creep", creep_p, hold, condition={"role": analyses.Role.CREEP.value},
                                 gait_remaps=remap, label="creep"))  # fmt: skip
         return runs
-    if kind == "stability":
+    if kind == Kind.STABILITY:
         conds = experiments.stability_conditions(args.curves, args.slopes, args.pipes,
                                                  args.voltages)  # fmt: skip
         if not conds:
@@ -340,9 +350,9 @@ def _load(kind: str, bags: Sequence[Path]):
 
 def _analyse(kind: str, bags, out: Path, args, failed=()) -> dict:
     kw = {"failed": list(failed)} if failed else {}
-    if kind == "stability":
+    if kind == Kind.STABILITY:
         kw["threshold_m"] = args.threshold
-    if kind == "friction":
+    if kind == Kind.FRICTION:
         kw["criterion"] = args.criterion
     try:
         warnings = run_warnings.gate(bags, failed, args.allow_loss)
@@ -398,12 +408,12 @@ def experiment_main(argv: Sequence[str] | None = None) -> int:
     out = args.out
     try:
         out.mkdir(parents=True, exist_ok=True)
-        failures: dict[int, str] | None = {} if args.kind == "stability" else None
+        failures: dict[int, str] | None = {} if args.kind == Kind.STABILITY else None
         # friction: the calibration, then the run (each commands every tick itself)
-        workers = 1 if args.kind == "friction" else (args.workers or default_workers())
+        workers = 1 if args.kind == Kind.FRICTION else (args.workers or default_workers())
         # Only the sweep reuses its graphs (its conditions differ in parameters that
         # the sim and the gait take on reset); the other experiments run few graphs.
-        reuse = args.kind == "stability" and not args.fresh_graphs
+        reuse = args.kind == Kind.STABILITY and not args.fresh_graphs
         bags = run_all(runs, out, workers, progress, failures, reuse)
         failed = [
             {**runs[i].condition, "bag": runs[i].name, "error": msg}
