@@ -18,6 +18,7 @@ gait cannot use is refused with the builder's reason and nothing changes.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
@@ -38,6 +39,20 @@ class Effect:
 
     replan: bool  # build the stream's plan again from the new values
     restart_stream: bool  # restart the timer at the new gait.rate_hz
+
+
+def read_durations(value) -> list[float] | None:
+    """The gait.phase_durations value as durations, None when unset or [] (from the limits).
+
+    Raises GaitError (a ValueError) for a duration that is not finite, TypeError or
+    ValueError for one that is not a number.
+    """
+    if value is None or len(value) == 0:
+        return None
+    durations = [float(v) for v in value]
+    if not all(math.isfinite(d) for d in durations):
+        raise GaitError(f"{DURATIONS}: every duration must be finite")
+    return durations
 
 
 def refusal(changed: Iterable[str], running: bool, build: Callable[[], object]) -> str | None:

@@ -18,9 +18,6 @@ thread (why not rclpy's MultiThreadedExecutor: docs/gait_planner.md, "Threads").
 
 from __future__ import annotations
 
-import math
-
-import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.node import Node
@@ -38,12 +35,13 @@ from std_srvs.srv import Trigger
 
 from snake_common import params as shared
 from snake_gait import changes, conversions
-from snake_gait.changes import DURATIONS
+from snake_gait.changes import DURATIONS, read_durations
 from snake_gait.errors import GaitError
 from snake_gait.odometry import NOT_MEASURED, HeadOdometry
 from snake_gait.params import ALL_SPECS
 from snake_gait.plan import PATTERNS, GaitPlan, build_plan
 from snake_gait.sequencer import ABORTED, CANCELED, RUNNING, SUCCEEDED, Sequencer, Sequencing
+from snake_gait.stream import CommandStream
 from snake_gait.ticks import TickSchedule
 from snake_msgs.action import Locomote
 from snake_msgs.msg import BodyState, GaitState
@@ -52,7 +50,6 @@ NODE_NAME = "gait_planner"
 DEFAULT_NAMESPACE = "/snake"
 SPECS = shared.ROBOT + shared.PIPE + shared.GAIT + ALL_SPECS
 COMMAND_QOS = QoSProfile(depth=10)
-STATE_RATE_HZ = 50.0
 DRAIN_STEPS = 10  # executor steps after a goal's end at shutdown (its result's tasks)
 # As rclpy's own /clock subscription (rclpy.time_source): the latest tick is the one
 # that counts, and the simulator repeats the one it waits at.
@@ -62,10 +59,7 @@ CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 class GaitPlannerNode(Node):
     def __init__(self):
         super().__init__(NODE_NAME, namespace=DEFAULT_NAMESPACE)
-        self._run: Sequencer | None = None
-        self._run_pattern = ""
-        self._measured: np.ndarray | None = None
-        self._hold_latched = False
+        self._stream = CommandStream()  # its plan is set once the parameters are read
         self._timer = None
         self._ticks: TickSchedule | None = None  # on sim time: the stream's ticks
         # Decided once: a stream on sim time has no timer to retime, and the other way round.
@@ -73,8 +67,6 @@ class GaitPlannerNode(Node):
         self._changed: Future | None = None  # what a goal's execute coroutine awaits
         self._idle = Future()  # done while no execute coroutine runs
         self._idle.set_result(None)
-        self._state_key: tuple = ()
-        self._state_time = -float("inf")
 
         self.declare_parameter(
             DURATIONS,
@@ -85,11 +77,11 @@ class GaitPlannerNode(Node):
             ),
         )
         self._values = declare(self, SPECS, extra_check=self._refusal)
-        self._durations = self._read_durations(self._durations_value())
+        self._durations = read_durations(self._durations_value())
         self.add_on_set_parameters_callback(self._check_durations)
         self.add_post_set_parameters_callback(self._apply)
         self._plan = self._build(self._values, self._values["gait.pattern"], self._durations)
-        self._hold = self._straight()
+        self._stream.replan(self._plan)
 
         # The topics of every step: no QoS event handlers (snake_common.step_path).
         self._commands = self.create_publisher(
@@ -148,12 +140,6 @@ class GaitPlannerNode(Node):
         # declared with a type but no value: get_parameter() would raise until it is set
         return self.get_parameter_or(DURATIONS, Parameter(DURATIONS, value=None)).value
 
-    @staticmethod
-    def _read_durations(value) -> list[float] | None:
-        if value is None or len(value) == 0:
-            return None
-        return [float(v) for v in value]
-
     def _refusal(self, proposed: dict) -> str | None:
         """Why a change of declared parameters is refused, or None (see docs/gait_planner.md)."""
         before = getattr(self, "_values", None)
@@ -161,21 +147,16 @@ class GaitPlannerNode(Node):
         return self._check(proposed, changed, getattr(self, "_durations", None))
 
     def _check(self, proposed: dict, changed: set, durations) -> str | None:
-        running = self._running()
-        pattern = self._run_pattern if running else proposed["gait.pattern"]
+        running = self._stream.running
+        pattern = self._stream.run_pattern if running else proposed["gait.pattern"]
         return changes.refusal(changed, running, lambda: self._build(proposed, pattern, durations))
-
-    def _running(self) -> bool:
-        return self._run is not None and self._run.status == RUNNING
 
     def _check_durations(self, params: list[Parameter]) -> SetParametersResult:
         for param in params:
             if param.name != DURATIONS:
                 continue
             try:
-                durations = self._read_durations(param.value)
-                if durations is not None and not all(math.isfinite(d) for d in durations):
-                    raise GaitError(f"{DURATIONS}: every duration must be finite")
+                durations = read_durations(param.value)
             except (TypeError, ValueError) as exc:
                 return SetParametersResult(successful=False, reason=f"{DURATIONS}: {exc}")
             reason = self._check(self._values, {DURATIONS}, durations)
@@ -188,16 +169,14 @@ class GaitPlannerNode(Node):
         names = {p.name for p in params}
         self._values = current(self, SPECS)
         if DURATIONS in names:
-            self._durations = self._read_durations(self._durations_value())
-        if self._run is not None:
-            self._run.sequencing = self._sequencing()  # tolerances and timeout: at once
-        effect = changes.effect(names, self._running())
+            self._durations = read_durations(self._durations_value())
+        if self._stream.run is not None:
+            self._stream.run.sequencing = self._sequencing()  # tolerances and timeout: at once
+        effect = changes.effect(names, self._stream.running)
         if not effect.replan:
             return
         self._plan = self._build(self._values, self._values["gait.pattern"], self._durations)
-        if self._hold.size != len(self._plan.joint_names):
-            self._hold = np.zeros(len(self._plan.joint_names))  # a new module count
-        self._hold = np.clip(self._hold, self._plan.lower, self._plan.upper)
+        self._stream.replan(self._plan)
         if effect.restart_stream:
             self._start_timer()
 
@@ -236,10 +215,7 @@ class GaitPlannerNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_joint_states(self, msg: JointState) -> None:
-        self._measured = conversions.measured_positions(msg, self._plan.joint_names)
-        if not self._hold_latched and self._run is None and np.all(np.isfinite(self._measured)):
-            # before the first goal, hold where the robot is
-            self._hold = np.clip(self._measured, self._plan.lower, self._plan.upper)
+        self._stream.on_measured(conversions.measured_positions(msg, self._plan.joint_names))
 
     def _on_body_state(self, raw: bytes) -> None:
         self._body = raw  # read by _odometry_now()
@@ -262,44 +238,28 @@ class GaitPlannerNode(Node):
     def _tick(self, at: Time | None = None) -> None:
         """One command of the stream, at the node clock's now or at sim time `at`."""
         at = self.get_clock().now() if at is None else at
-        now = at.nanoseconds * 1e-9
         stamp = at.to_msg()
-        run = self._run
-        if run is not None:
-            step = run.step(now, self._measured)
-            q, qd = step.q, step.qd
-            if (1, 1) in step.started:
-                self._odometry_now().start()
-            if step.started or run.status != RUNNING:
-                self._notify()
-            if run.status != RUNNING:
-                self._hold, self._run = run.hold.copy(), None  # the goal's coroutine keeps run
-        plan = self._plan if self._run is None else self._run.plan
-        if self._run is None:
-            q, qd = self._hold, np.zeros_like(self._hold)
-            fields = ("", 0, GaitState.PHASE_IDLE, 0.0, (False,) * plan.geometry.module_count)
-        else:
-            fields = (plan.pattern, step.cycle, step.phase, step.progress, step.anchored)
-        q = np.clip(q, plan.lower, plan.upper)  # last guard: never a setpoint outside the limits
-        self._commands.publish(conversions.joint_command(plan.joint_names, q, qd, stamp))
-        # gait_state at most STATE_RATE_HZ, and at once when the phase or cycle changes
-        key = (*fields[:3], plan.anchor_curve)
-        period = 1.0 / STATE_RATE_HZ
-        if key != self._state_key or not 0.0 <= now - self._state_time < period:
-            self._state_key, self._state_time = key, now
-            pattern, cycle, phase, progress, anchored = fields
+        tick = self._stream.tick(at.nanoseconds * 1e-9)
+        if tick.cycle_one_started:
+            self._odometry_now().start()
+        if tick.changed:
+            self._notify()
+        plan = tick.plan
+        self._commands.publish(conversions.joint_command(plan.joint_names, tick.q, tick.qd, stamp))
+        if tick.state is not None:
+            state = tick.state
             self._state.publish(
                 conversions.gait_state(
                     stamp,
-                    pattern,
+                    state.pattern,
                     plan.anchor_curve,
-                    cycle,
-                    phase,
+                    state.cycle,
+                    state.phase,
                     len(plan.phases),
-                    progress,
-                    anchored,
+                    state.progress,
+                    state.anchored,
                     plan.predicted_cycle_distance,
-                    plan.anchor_roles if pattern else (),
+                    plan.anchor_roles if state.pattern else (),
                 )
             )
 
@@ -310,7 +270,7 @@ class GaitPlannerNode(Node):
             self._changed.set_result(None)
 
     def _on_goal(self, goal: Locomote.Goal) -> GoalResponse:
-        if self._running():
+        if self._stream.running:
             self.get_logger().warn("locomote goal rejected: a goal is already running")
             return GoalResponse.REJECT
         return GoalResponse.ACCEPT
@@ -337,16 +297,17 @@ class GaitPlannerNode(Node):
             goal_handle.abort()
             self.get_logger().error(f"locomote refused: {exc}")
             return conversions.result(False, f"refused: {exc}", 0, 0.0, NOT_MEASURED)
-        self._run_pattern = pattern
-        run = self._run = Sequencer(
-            plan,
-            goal.cycles,
-            self._hold,
-            self._now(),
-            self._sequencing(),
-            plan_for_next_cycle=lambda: self._build(self._values, pattern, self._durations),
+        run = self._stream.begin(
+            Sequencer(
+                plan,
+                goal.cycles,
+                self._stream.hold,
+                self._now(),
+                self._sequencing(),
+                plan_for_next_cycle=lambda: self._build(self._values, pattern, self._durations),
+            ),
+            pattern,
         )
-        self._hold_latched = True
         self._odometry_now().start()  # again when cycle 1 begins: the approach is no travel
         self.get_logger().info(f"locomote: {goal.cycles} cycle(s) of {pattern}")
         reported, changed = None, None
@@ -393,8 +354,7 @@ class GaitPlannerNode(Node):
         Runs after run_node's spin loop has stopped, on the same thread: the coroutine
         and the action server only get to report while something spins the executor.
         """
-        if self._run is not None:
-            self._run.cancel("gait_planner shut down", status=ABORTED)
+        self._stream.abort("gait_planner shut down")
         self._notify()
         if self._idle.done() or self.executor is None:
             return
@@ -409,46 +369,23 @@ class GaitPlannerNode(Node):
         return CancelResponse.ACCEPT
 
     def _on_stop(self, _request, response: Trigger.Response) -> Trigger.Response:
-        run = self._run
-        if self._running():
-            run.cancel("stopped by the stop service", status=ABORTED)
-            run.step(self._now(), self._measured)
-            self._hold = run.hold.copy()
+        stopped, response.message = self._stream.stop(self._now())
+        if stopped:
             self._notify()
-            response.message = "stopped; holding the last commanded pose"
-        else:
-            response.message = "idle; holding the current pose"
-        self._hold_latched = True
         response.success = True
         return response
-
-    def _straight(self) -> np.ndarray:
-        """Every joint at 0 (straight, linear joints closed), within the plan's limits."""
-        return np.clip(np.zeros(len(self._plan.joint_names)), self._plan.lower, self._plan.upper)
 
     def _on_reset(self, _request, response: Trigger.Response) -> Trigger.Response:
         """A new run, as a fresh node would start it; goes with kinematic_sim's ~/reset."""
-        if self._running():
-            response.success = False
-            response.message = "a goal is running: cancel it or call stop first"
-            return response
-        self._run = None
-        # Straight, latched: until the sim has reset too, joint_states still carry the
-        # last run's pose, which an unlatched hold would follow and command again.
-        self._hold = self._straight()
-        self._hold_latched = True
-        self._measured = None
-        self._odometry = HeadOdometry()
-        self._body = None
-        self._state_key, self._state_time = (), -float("inf")
-        response.success = True
-        response.message = f"reset: holding straight, {self._plan.pattern} planned"
-        self.get_logger().info(response.message)
+        response.success, response.message = self._stream.reset()
+        if response.success:
+            self._odometry = HeadOdometry()
+            self._body = None
+            self.get_logger().info(response.message)
         return response
 
     def destroy_node(self) -> None:
-        if self._run is not None:
-            self._run.cancel("gait_planner shut down", status=ABORTED)
+        self._stream.abort("gait_planner shut down")
         super().destroy_node()
 
 

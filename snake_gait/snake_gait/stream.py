@@ -1,0 +1,174 @@
+"""The gait_planner's command stream: what to command at each tick, and when gait_state is due.
+
+A pure object, no rclpy and no clock (as snake_gait.sequencer): the node passes
+the time `now` and what it receives, and publishes what the stream returns.
+
+- Idle, the stream holds a pose. Before the first goal it follows the measured
+  joints (the robot stays where it is); a goal, the stop service or a reset
+  latches the hold, after which measured joints no longer move it.
+- A goal runs a Sequencer; when it ends, its last commanded pose is the hold.
+- Every command is clipped to the joint limits of the plan it comes from: a last
+  guard, never a setpoint outside them.
+- gait_state is due at most STATE_RATE_HZ, and at once when the pattern, cycle,
+  phase or anchor curve changes (StateThrottle).
+- reset: a new run as a fresh node would start it, holding straight, latched
+  (the simulator still reports the last run's pose until it has reset too).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from snake_gait.plan import GaitPlan
+from snake_gait.sequencer import ABORTED, RUNNING, Sequencer
+
+STATE_RATE_HZ = 50.0
+PHASE_IDLE = 0  # snake_msgs/GaitState PHASE_IDLE: the phase reported while no goal runs
+
+
+class StateThrottle:
+    """When gait_state is due: at most once per period, at once when its key changes."""
+
+    def __init__(self, period: float = 1.0 / STATE_RATE_HZ):
+        self.period = float(period)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the last state: the next one is due whatever its key."""
+        self._key: tuple = ()
+        self._time = -float("inf")
+
+    def due(self, key: tuple, now: float) -> bool:
+        """Whether a state with this key is due at `now`; if so, it counts as sent.
+
+        Time running backwards (a reset sim clock) makes it due, as a changed key does.
+        """
+        if key != self._key or not 0.0 <= now - self._time < self.period:
+            self._key, self._time = key, now
+            return True
+        return False
+
+
+@dataclass(frozen=True)
+class GaitStateFields:
+    """What gait_state says at one tick (the node adds the plan's fields and the stamp)."""
+
+    pattern: str  # "" while idle
+    cycle: int
+    phase: int
+    progress: float
+    anchored: tuple[bool, ...]
+
+
+@dataclass(frozen=True)
+class Tick:
+    """What one tick of the stream commands and reports."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    plan: GaitPlan  # the plan q comes from: the goal's, or the stream's while idle
+    state: GaitStateFields | None  # gait_state to publish now, or None (throttled)
+    cycle_one_started: bool  # the goal's first cycle began: its travel counts from here
+    changed: bool  # the goal moved to a new phase or ended: its client is due a report
+
+
+class CommandStream:
+    """The hold pose, the running goal and the gait_state throttle of the gait_planner."""
+
+    def __init__(self, throttle: StateThrottle | None = None):
+        self.plan: GaitPlan | None = None  # the stream's plan while idle (replan sets it)
+        self.run: Sequencer | None = None
+        self.run_pattern = ""  # the running goal's pattern (what a change is checked against)
+        self.measured: np.ndarray | None = None
+        self.hold = np.zeros(0)
+        self.latched = False  # the hold no longer follows the measured joints
+        self.throttle = throttle or StateThrottle()
+
+    @property
+    def running(self) -> bool:
+        """Whether a goal runs (it may have ended and not been ticked yet: then False)."""
+        return self.run is not None and self.run.status == RUNNING
+
+    def replan(self, plan: GaitPlan) -> None:
+        """The stream's new plan: the hold stays, within its limits (straight if the
+        module count changed)."""
+        self.plan = plan
+        if self.hold.size != len(plan.joint_names):
+            self.hold = np.zeros(len(plan.joint_names))
+        self.hold = np.clip(self.hold, plan.lower, plan.upper)
+
+    def on_measured(self, q: np.ndarray) -> None:
+        """The measured joints (NaN where not measured); before the first goal the hold
+        follows them when every joint is measured."""
+        self.measured = q
+        if not self.latched and self.run is None and np.all(np.isfinite(q)):
+            self.hold = np.clip(q, self.plan.lower, self.plan.upper)
+
+    def begin(self, run: Sequencer, pattern: str) -> Sequencer:
+        """A goal starts running `run` (started from self.hold); returns it."""
+        self.run, self.run_pattern = run, pattern
+        self.latched = True
+        return run
+
+    def tick(self, now: float) -> Tick:
+        """The command at time `now`: the running goal's step, or the hold."""
+        run, step = self.run, None
+        cycle_one = changed = False
+        if run is not None:
+            step = run.step(now, self.measured)
+            cycle_one = (1, 1) in step.started
+            changed = bool(step.started) or run.status != RUNNING
+            if run.status != RUNNING:
+                # The goal's coroutine keeps its run to report it; the stream holds its end.
+                self.hold, self.run = run.hold.copy(), None
+        if self.run is None:
+            plan = self.plan
+            q, qd = self.hold, np.zeros_like(self.hold)
+            fields = GaitStateFields("", 0, PHASE_IDLE, 0.0, (False,) * plan.geometry.module_count)
+        else:
+            plan = run.plan
+            q, qd = step.q, step.qd
+            fields = GaitStateFields(
+                plan.pattern, step.cycle, step.phase, step.progress, step.anchored
+            )
+        q = np.clip(q, plan.lower, plan.upper)
+        key = (fields.pattern, fields.cycle, fields.phase, plan.anchor_curve)
+        state = fields if self.throttle.due(key, now) else None
+        return Tick(q, qd, plan, state, cycle_one, changed)
+
+    def stop(self, now: float) -> tuple[bool, str]:
+        """The stop service: abort a running goal where it is now, hold, latch.
+
+        Returns whether a goal was stopped (its client is due a report) and the answer."""
+        stopped = self.running
+        if stopped:
+            self.run.cancel("stopped by the stop service", status=ABORTED)
+            self.run.step(now, self.measured)
+            self.hold = self.run.hold.copy()
+            message = "stopped; holding the last commanded pose"
+        else:
+            message = "idle; holding the current pose"
+        self.latched = True
+        return stopped, message
+
+    def abort(self, message: str) -> None:
+        """End a goal that has not ended yet as aborted (shutdown)."""
+        if self.run is not None:
+            self.run.cancel(message, status=ABORTED)
+
+    def reset(self) -> tuple[bool, str]:
+        """A new run, as a fresh stream would start it, holding straight; refused during a goal.
+
+        Returns whether it was done and the answer of the ~/reset service."""
+        if self.running:
+            return False, "a goal is running: cancel it or call stop first"
+        self.run = None
+        # Straight, latched: until the sim has reset too, joint_states still carry the
+        # last run's pose, which an unlatched hold would follow and command again.
+        self.hold = np.clip(np.zeros(len(self.plan.joint_names)), self.plan.lower, self.plan.upper)
+        self.latched = True
+        self.measured = None
+        self.throttle.reset()
+        return True, f"reset: holding straight, {self.plan.pattern} planned"
