@@ -33,7 +33,6 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.time import Time as RosTime
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState, Range
-from snake_common.health import Level
 from snake_common.node_main import run_node
 from snake_common.params import SHARED
 from snake_common.rclpy_private import drop_clock_subscription
@@ -48,6 +47,8 @@ from snake_sim import conversions
 from snake_sim.blas import limit_threads
 from snake_sim.errors import CommandError, ConfigError
 from snake_sim.model import SimConfig, SnakeSim
+from snake_sim.model_status import model_status, real_time_factor
+from snake_sim.run_hold import Idle, RunHold
 from snake_sim.settings import SIM, Mode
 from snake_sim.solver_health import SolverHealth
 from snake_sim.step_lock import Event, LockSettings, StepLock
@@ -94,6 +95,9 @@ class KinematicSim(Node):
         self.last_markers = -math.inf
         self.last_diagnostics = -math.inf
         self.holding = False
+        # Time stands still at the start and after a reset until ~/release, and after ~/hold
+        # (snake_sim.run_hold).
+        self.run_hold = RunHold(self.fast, self._values["sim.hold_until_release"])
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         # The topics of every step: no QoS event handlers (snake_common.step_path).
@@ -122,12 +126,6 @@ class KinematicSim(Node):
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(Trigger, "~/release", self._on_release)
         self.create_service(Trigger, "~/hold", self._on_hold)
-        # Time stands still at the start and after a reset until ~/release (a runner that
-        # starts what a run needs, a bag and a goal, before time moves: sim.hold_until_release).
-        self.held = self.fast and bool(self._values["sim.hold_until_release"])
-        # Held at a run's end (~/hold): nothing is stepped and nothing repeated, so a
-        # recorder that closes its bag now has every message the graph will send.
-        self.quiet = False
         if self.fast:
             # This node is the clock: it sets its own (for rclpy's users of it) rather
             # than take back every tick it publishes.
@@ -156,8 +154,7 @@ class KinematicSim(Node):
             response.success, response.message = False, str(exc)
             return response
         self.holding = False
-        self.held = self.fast and bool(self._values["sim.hold_until_release"])
-        self.quiet = False
+        held = self.run_hold.reset(self._values["sim.hold_until_release"])
         self.lock.settings = LockSettings.from_params(self._values)
         # A new run, its counters and periods as a fresh node's: a recorder that starts a
         # bag per run (snake-experiment's reused graphs) stores each run's own counts.
@@ -175,32 +172,22 @@ class KinematicSim(Node):
             f"surface {self._values['pipe.surface']} ({cfg.friction.model}), "
             f"supply {cfg.limits.voltage} V"
         )
-        if self.held:
-            response.message += "; time held until ~/release"
+        response.message += held
         self.get_logger().info(response.message)
         self._publish_outputs(self._stamp())
         return response
 
     def _on_release(self, request, response):
-        response.success = True
-        response.message = "released" if self.held else "not held"
-        if self.held and not self.quiet:
-            # The held state once more before time moves: a recorder that started its
-            # bag since the last 50 ms repeat would otherwise begin a step after it.
+        release = self.run_hold.release()
+        if release.repeat:
             self._publish_outputs(self._stamp(), repeat=True)
             self._publish_clock()
-        self.held = self.quiet = False
+        response.success, response.message = True, release.message
         return response
 
     def _on_hold(self, request, response):
         """A run's end: time stops here, silently, until ~/reset or ~/release."""
-        if not self.fast:
-            response.success = False
-            response.message = "realtime mode: time follows the wall clock, it cannot be held"
-            return response
-        self.held = self.quiet = True
-        response.success = True
-        response.message = f"held at sim time {self.clock_time:.6f} s"
+        response.success, response.message = self.run_hold.hold(self.clock_time)
         return response
 
     # input -------------------------------------------------------------------------
@@ -243,23 +230,21 @@ class KinematicSim(Node):
         return self.lock.steps
 
     def _fast_tick(self) -> None:
-        if self.held:
-            if self.quiet:
-                return
-            # The reset state again, as while waiting for a consumer: whoever starts
-            # now (a recorder's new bag) gets it, and the gait's clock stays put.
-            if time.monotonic() - self.lock.clock_sent_at >= self.lock.settings.clock_repeat:
-                self._publish_outputs(self._stamp(), repeat=True)
-                self._publish_clock()
-            return
-        self._advance()
+        idle = self.run_hold.idle(
+            time.monotonic(), self.lock.clock_sent_at, self.lock.settings.clock_repeat
+        )
+        if idle == Idle.ADVANCE:
+            self._advance()
+        elif idle == Idle.REPEAT:
+            self._publish_outputs(self._stamp(), repeat=True)
+            self._publish_clock()
 
     def _advance(self) -> None:
         """Step if the lock says so, and once more if it then says so again (a step with
         nothing to wait for, e.g. between commands of a slower commander); then time the
         next check by what the lock waits for."""
-        if self.held:
-            return  # time stands still until ~/release (sim.hold_until_release)
+        if self.run_hold.held:
+            return  # time stands still until ~/release or ~/reset
         verdict = self._poll()
         if verdict.step:
             verdict = self._poll()
@@ -354,24 +339,17 @@ class KinematicSim(Node):
             self.pub_diag.publish(self._diagnostics(stamp, snap))
 
     def _diagnostics(self, stamp, snap):
-        level, message = Level.OK, "running"
-        if snap.runaway:
-            level, message = Level.WARN, "friction cannot hold the robot: sliding"
-        elif self.solver.failed_steps:
-            level, message = Level.WARN, "statics solver failed steps"
-        elif sum(self.rejected.values()):
-            level, message = Level.WARN, "joint commands rejected"
-        elif self.holding:
-            level, message = Level.WARN, "commands stale: holding position"
+        rejected = sum(self.rejected.values())
+        level, message = model_status(
+            snap.runaway, self.solver.failed_steps, rejected, self.holding
+        )
         wall = time.monotonic() - self.wall_start
         values = {
             "mode": self.mode.value,
             "sim_time": f"{self.clock_time:.3f}",
             "steps": self.steps,
-            "real_time_factor": f"{(self.clock_time - self.clock_start) / wall:.3f}"
-            if wall > 0
-            else "0",
-            "rejected_commands": sum(self.rejected.values()),
+            "real_time_factor": real_time_factor(self.clock_time - self.clock_start, wall),
+            "rejected_commands": rejected,
             "lock_timeouts": self.lock.counts[Event.LOCK_TIMEOUT],
             "consumer_timeouts": self.lock.counts[Event.CONSUMER_TIMEOUT],
             "first_command_timeouts": self.lock.counts[Event.FIRST_COMMAND_TIMEOUT],

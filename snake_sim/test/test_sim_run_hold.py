@@ -1,0 +1,79 @@
+"""The run hold: when sim time stands still between runs, and what the services answer."""
+
+from __future__ import annotations
+
+import pytest
+from snake_common.health import Level
+from snake_sim.model_status import model_status, real_time_factor
+from snake_sim.run_hold import Idle, RunHold
+
+REPEAT = 0.05  # s of wall time between repeats of a held state
+
+
+def test_hold_until_release_holds_the_start_and_repeats_the_held_state():
+    hold = RunHold(fast=True, hold_until_release=True)
+    assert hold.held and not hold.quiet
+    assert hold.idle(now=10.0, clock_sent_at=10.0 - REPEAT / 2, clock_repeat=REPEAT) == Idle.NOTHING
+    assert hold.idle(now=10.0, clock_sent_at=10.0 - REPEAT, clock_repeat=REPEAT) == Idle.REPEAT
+
+
+def test_release_sends_the_held_state_once_more_then_time_moves():
+    hold = RunHold(fast=True, hold_until_release=True)
+    release = hold.release()
+    assert release.message == "released" and release.repeat
+    assert not hold.held
+    assert hold.idle(10.0, 10.0, REPEAT) == Idle.ADVANCE
+    again = hold.release()
+    assert again.message == "not held" and not again.repeat
+
+
+def test_without_hold_until_release_time_moves_at_once():
+    hold = RunHold(fast=True, hold_until_release=False)
+    assert not hold.held and hold.idle(0.0, 0.0, REPEAT) == Idle.ADVANCE
+    assert hold.reset(False) == ""
+
+
+def test_hold_at_a_runs_end_is_quiet_until_reset_or_release():
+    hold = RunHold(fast=True, hold_until_release=False)
+    assert hold.hold(12.3456789) == (True, "held at sim time 12.345679 s")
+    assert hold.held and hold.quiet
+    # quiet: nothing repeated, however long since the last /clock
+    assert hold.idle(100.0, 0.0, REPEAT) == Idle.NOTHING
+    # released from quiet: nothing sent again (the bag that wanted it is closed)
+    release = hold.release()
+    assert release == type(release)("released", False)
+    hold.hold(1.0)
+    # a reset ends the quiet hold; with hold_until_release it waits for ~/release again
+    assert hold.reset(True) == "; time held until ~/release"
+    assert hold.held and not hold.quiet
+    assert hold.idle(100.0, 0.0, REPEAT) == Idle.REPEAT
+
+
+def test_realtime_mode_is_never_held():
+    hold = RunHold(fast=False, hold_until_release=True)
+    assert not hold.held
+    assert hold.hold(1.0) == (
+        False,
+        "realtime mode: time follows the wall clock, it cannot be held",
+    )
+    assert not hold.held and not hold.quiet
+    assert hold.reset(True) == "" and not hold.held
+
+
+@pytest.mark.parametrize(
+    ("runaway", "failed", "rejected", "stale", "expected"),
+    [
+        (False, 0, 0, False, (Level.OK, "running")),
+        (False, 0, 0, True, (Level.WARN, "commands stale: holding position")),
+        (False, 0, 2, True, (Level.WARN, "joint commands rejected")),
+        (False, 1, 2, True, (Level.WARN, "statics solver failed steps")),
+        (True, 1, 2, True, (Level.WARN, "friction cannot hold the robot: sliding")),
+    ],
+)
+def test_model_status_names_the_worst_reason(runaway, failed, rejected, stale, expected):
+    assert model_status(runaway, failed, rejected, stale) == expected
+
+
+def test_real_time_factor():
+    assert real_time_factor(3.0, 2.0) == "1.500"
+    assert real_time_factor(3.0, 0.0) == "0"
