@@ -41,7 +41,13 @@ from snake_record.conversions import (
 from snake_record.errors import BagConfigError, BagError, BagWriteError
 from snake_record.node_support import logger, run_node
 from snake_record.qos import adapt_request_to_offers, compatible
-from snake_record.recorder_settings import ARRAYS, SPECS, default_bag_name, parse_custom_data
+from snake_record.recorder_settings import (
+    ARRAYS,
+    SPECS,
+    default_bag_name,
+    next_bag_dir,
+    parse_custom_data,
+)
 from snake_record.schema import DefinitionSource
 from snake_record.selection import TopicSelection, named_topics
 from snake_record.session import RecordingSession, State, TopicRecord
@@ -144,21 +150,8 @@ class RecorderNode(Node):
             if p.name == OUTPUT:
                 self.output = Path(p.value or default_bag_name()).absolute()
 
-    def _next_bag_dir(self) -> Path:
-        """recorder.output, then <output>_2, _3, ... for bags started after a stop.
-
-        A recorder.output set since the last bag is taken as it is (the writer refuses
-        it when it exists and is not empty).
-        """
-        if self.output not in self.bags:
-            return self.output
-        k = len(self.bags) + 1
-        while (candidate := self.output.with_name(f"{self.output.name}_{k}")).exists():
-            k += 1  # never write into a directory someone else made meanwhile
-        return candidate
-
     def _start_bag(self, paused: bool = False) -> None:
-        bag_dir = self._next_bag_dir()
+        bag_dir = next_bag_dir(self.output, self.bags, Path.exists)
         writer = BagWriter(
             bag_dir,
             compression=self.params["recorder.compression"],

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from datetime import datetime
+from pathlib import Path
 
 from snake_common.params import ParamSpec
 
@@ -99,3 +101,19 @@ def parse_custom_data(items: list[str]) -> dict[str, str]:
 def default_bag_name() -> str:
     """A bag name from the local time, as ros2 bag record names it."""
     return datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
+
+
+def next_bag_dir(output: Path, bags: Sequence[Path], exists: Callable[[Path], bool]) -> Path:
+    """Where the next bag goes: recorder.output, then <output>_2, _3, ... after a stop.
+
+    bags are the bags started so far; an output not among them (recorder.output set
+    since the last bag) is taken as it is (the writer refuses it when it exists and is
+    not empty). A numbered name that exists is skipped: never write into a directory
+    someone else made meanwhile.
+    """
+    if output not in bags:
+        return output
+    k = len(bags) + 1
+    while exists(candidate := output.with_name(f"{output.name}_{k}")):
+        k += 1
+    return candidate

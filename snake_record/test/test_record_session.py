@@ -181,3 +181,21 @@ def test_a_new_bag_counts_its_own_losses_and_no_gap_spans_the_stop_between_bags(
     assert s.lost() == {"/a": 0}  # 8 follows 7: the stop made no gap
     s.receive("/a", b"x", info(10), 1)
     assert s.lost() == {"/a": 1}
+
+
+def test_next_bag_dir_numbers_the_bags_after_a_stop_and_skips_taken_names():
+    from pathlib import Path
+
+    from snake_record.recorder_settings import next_bag_dir
+
+    out = Path("/bags/run")
+    nowhere = lambda _path: False  # noqa: E731 - a filesystem where nothing exists
+    assert next_bag_dir(out, [], nowhere) == out
+    # the second bag is _2 (the first is the plain name), the third _3
+    assert next_bag_dir(out, [out], nowhere) == Path("/bags/run_2")
+    assert next_bag_dir(out, [out, Path("/bags/run_2")], nowhere) == Path("/bags/run_3")
+    # made by someone else meanwhile: skipped
+    taken = {Path("/bags/run_2"), Path("/bags/run_3")}
+    assert next_bag_dir(out, [out], taken.__contains__) == Path("/bags/run_4")
+    # recorder.output set since the last bag: taken as it is
+    assert next_bag_dir(Path("/bags/other"), [out], nowhere) == Path("/bags/other")
