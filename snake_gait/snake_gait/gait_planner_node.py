@@ -39,9 +39,9 @@ from snake_gait.changes import DURATIONS, read_durations
 from snake_gait.errors import GaitError
 from snake_gait.odometry import NOT_MEASURED, HeadOdometry
 from snake_gait.params import ALL_SPECS
-from snake_gait.plan import PATTERNS, GaitPlan, build_plan
+from snake_gait.plan import GaitPlan, build_plan
 from snake_gait.sequencer import ABORTED, CANCELED, RUNNING, SUCCEEDED, Sequencer, Sequencing
-from snake_gait.stream import CommandStream
+from snake_gait.stream import CommandStream, goal_pattern
 from snake_gait.ticks import TickSchedule
 from snake_msgs.action import Locomote
 from snake_msgs.msg import BodyState, GaitState
@@ -286,12 +286,8 @@ class GaitPlannerNode(Node):
 
     async def _execute_goal(self, goal_handle) -> Locomote.Result:
         goal = goal_handle.request
-        pattern = goal.pattern or self._values["gait.pattern"]
         try:
-            if pattern not in PATTERNS:
-                raise GaitError(f"pattern {goal.pattern!r} is not one of {', '.join(PATTERNS)}")
-            if goal.cycles < 1:
-                raise GaitError("cycles must be at least 1")
+            pattern = goal_pattern(goal.pattern, self._values["gait.pattern"], goal.cycles)
             plan = self._build(self._values, pattern, self._durations)
         except (GaitError, shared.ParameterError) as exc:
             goal_handle.abort()

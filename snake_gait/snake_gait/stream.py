@@ -21,11 +21,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from snake_gait.plan import GaitPlan
+from snake_gait.errors import GaitError
+from snake_gait.plan import PATTERNS, GaitPlan
 from snake_gait.sequencer import ABORTED, RUNNING, Sequencer
 
 STATE_RATE_HZ = 50.0
 PHASE_IDLE = 0  # snake_msgs/GaitState PHASE_IDLE: the phase reported while no goal runs
+
+
+def goal_pattern(requested: str, default: str, cycles: int) -> str:
+    """The pattern a locomote goal runs: its own, or `default` (gait.pattern) when it names
+    none. GaitError when that pattern is unknown or fewer than 1 cycle is asked for."""
+    pattern = requested or default
+    if pattern not in PATTERNS:
+        raise GaitError(f"pattern {requested!r} is not one of {', '.join(PATTERNS)}")
+    if cycles < 1:
+        raise GaitError("cycles must be at least 1")
+    return pattern
 
 
 class StateThrottle:

@@ -11,9 +11,9 @@ from hypothesis import strategies as st
 from snake_gait.changes import read_durations
 from snake_gait.errors import GaitError
 from snake_gait.params import resolve_gait
-from snake_gait.plan import build_plan
+from snake_gait.plan import PATTERNS, build_plan
 from snake_gait.sequencer import ABORTED, SUCCEEDED, Sequencer, Sequencing
-from snake_gait.stream import STATE_RATE_HZ, CommandStream, StateThrottle
+from snake_gait.stream import STATE_RATE_HZ, CommandStream, StateThrottle, goal_pattern
 
 PLAN = build_plan(resolve_gait({}))
 PERIOD = 1.0 / STATE_RATE_HZ
@@ -177,3 +177,13 @@ def test_read_durations():
         read_durations([1.0, math.inf])
     with pytest.raises(ValueError):
         read_durations(["x"])
+
+
+def test_goal_pattern():
+    assert goal_pattern("", PLAN.pattern, 1) == PLAN.pattern
+    other = next(p for p in PATTERNS if p != PLAN.pattern)
+    assert goal_pattern(other, PLAN.pattern, 3) == other
+    with pytest.raises(GaitError, match="'crawl' is not one of"):
+        goal_pattern("crawl", PLAN.pattern, 1)
+    with pytest.raises(GaitError, match="cycles must be at least 1"):
+        goal_pattern("", PLAN.pattern, 0)
