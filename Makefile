@@ -17,7 +17,7 @@ BUILD_INPUTS := $(shell find $(PACKAGES) -type f \( -name package.xml -o -name s
 ENV       := . $(WS)/setup.sh &&
 PYTEST_ARGS ?=
 
-.PHONY: build demo test colcon-test bench lint format clean system-deps
+.PHONY: build demo test colcon-test bench bench-compare lint format clean system-deps
 
 system-deps:
 	@bash tools/system_deps.sh
@@ -56,6 +56,13 @@ colcon-test: build
 
 bench: build
 	@$(ENV) python benchmarks/run_all.py
+
+# Same-run comparison against another revision: `make bench-compare BASE=8231605 BENCH=driver`
+# (builds BASE in its own worktree, alternates base/head runs; benchmarks/compare.py).
+ROUNDS ?= 2
+bench-compare: build
+	@test -n "$(BASE)" || { echo "usage: make bench-compare BASE=<rev> [BENCH='driver gait'] [ROUNDS=2]" >&2; exit 2; }
+	@$(ENV) python benchmarks/compare.py $(BASE) $(BENCH) --rounds $(ROUNDS)
 
 lint: build
 	@$(VENV)/bin/ruff check . && $(VENV)/bin/ruff format --check .

@@ -13,6 +13,7 @@ import json
 import sys
 import time
 import traceback
+from collections.abc import Sequence
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -34,12 +35,13 @@ def fmt(value) -> str:
     return str(value)
 
 
-def table(rows: list[dict]) -> str:
-    cells = [[fmt(row.get(c)) for c in COLUMNS] for row in rows]
+def table(rows: list[dict], columns: Sequence[str] = COLUMNS) -> str:
+    """The rows as a plain-text table of the given columns (compare.py has its own)."""
+    cells = [[fmt(row.get(c)) for c in columns] for row in rows]
     widths = [
-        max(len(c), *(len(r[i]) for r in cells)) if cells else len(c) for i, c in enumerate(COLUMNS)
+        max(len(c), *(len(r[i]) for r in cells)) if cells else len(c) for i, c in enumerate(columns)
     ]
-    line = "  ".join(c.ljust(w) for c, w in zip(COLUMNS, widths, strict=True))
+    line = "  ".join(c.ljust(w) for c, w in zip(columns, widths, strict=True))
     out = [line, "  ".join("-" * w for w in widths)]
     out += ["  ".join(v.ljust(w) for v, w in zip(r, widths, strict=True)) for r in cells]
     return "\n".join(out)
