@@ -1,7 +1,7 @@
 """Same-run comparison of `make bench` figures between a base revision and this tree.
 
 Usage: compare.py BASE [NAME_SUBSTRING ...] [--rounds N] [--head REV] [--keep]
-                  [--alias OLD=NEW ...]
+                  [--alias OLD=NEW ...] [--ratios]
 
 BASE is checked out into a git worktree under /tmp/snake-bench-compare/<commit>
 and built there with its own `make build` (its own venv and ros2_ws; a tree kept
@@ -17,7 +17,10 @@ itself. Builds run before the lock is taken.
 Rows are matched by (benchmark, metric); numbers inside a metric's parentheses
 are run-dependent counts ("(0 of 4711 lost)") and match any count; --alias OLD=NEW
 (repeatable) matches a base benchmark, or 'benchmark :: metric', that the head
-renamed. Per metric:
+renamed. With --ratios each row's ratio column (the figure against a limit or
+another figure of the same run, e.g. step-locked against alone) is compared as
+well, as "<metric> [ratio]": a same-run ratio cancels much of what the load and
+a changed physics core do to both its figures. Per metric:
 median and range (min..max) over the rounds on each side, ratio = head median /
 base median, and the verdict (compare_runs):
 
@@ -128,18 +131,26 @@ def _renamed(key: tuple[str, str], aliases: dict[str, str]) -> tuple[str, str]:
     return aliases.get(key[0], key[0]), key[1]
 
 
+RATIO_SUFFIX = " [ratio]"
+
+
 def _collect(
-    runs: Sequence[Sequence[dict]], aliases: dict[str, str]
+    runs: Sequence[Sequence[dict]], aliases: dict[str, str], ratios: bool
 ) -> dict[tuple[str, str], dict]:
     out: dict[tuple[str, str], dict] = {}
+
+    def add(key, unit, value):
+        entry = out.setdefault(key, {"unit": unit, "values": []})
+        entry["values"].append(None if value is None else float(value))
+
     for rows in runs:
         for row in rows:
             if not isinstance(row, dict) or "value" not in row:
                 raise ValueError(f"a bench row needs a 'value': {row!r}")
             key = _renamed(metric_key(row), aliases)
-            entry = out.setdefault(key, {"unit": row.get("unit"), "values": []})
-            value = row["value"]
-            entry["values"].append(None if value is None else float(value))
+            add(key, row.get("unit"), row["value"])
+            if ratios and row.get("ratio") is not None:
+                add((key[0], key[1] + RATIO_SUFFIX), "ratio", row["ratio"])
     return out
 
 
@@ -162,17 +173,21 @@ def compare_runs(
     base_runs: Sequence[Sequence[dict]],
     head_runs: Sequence[Sequence[dict]],
     aliases: dict[str, str] | None = None,
+    ratios: bool = False,
 ) -> list[dict]:
     """One row per metric of either side, base's order first, then the head's new ones.
 
     base_runs and head_runs are one list of bench rows (run_all.py's format) per
     round. aliases renames the base's benchmarks ("old": "new") or single metrics
     ("old bench :: old metric": "new bench :: new metric", the metric as metric_key
-    gives it) to the head's names. Each result row has benchmark, metric, unit,
+    gives it) to the head's names. With ratios, each row's ratio column (its value
+    against a limit or a figure of the same run) is compared too, as the metric
+    "<metric> [ratio]". Each result row has benchmark, metric, unit,
     base and head (a Summary's fields plus the round values, or None), ratio, noise
     and verdict (see the module docstring for the rule).
     """
-    base, head = _collect(base_runs, aliases or {}), _collect(head_runs, {})
+    base = _collect(base_runs, aliases or {}, ratios)
+    head = _collect(head_runs, {}, ratios)
     rows = []
     for key in [*base, *(k for k in head if k not in base)]:
         b, h = base.get(key), head.get(key)
@@ -337,6 +352,11 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--head", help="head revision (default: this tree as it is)")
     parser.add_argument("--keep", action="store_true", help="keep the built worktrees")
     parser.add_argument(
+        "--ratios",
+        action="store_true",
+        help="compare each row's ratio column (against a same-run figure) too",
+    )
+    parser.add_argument(
         "--alias",
         action="append",
         default=[],
@@ -381,7 +401,7 @@ def main(argv: list[str]) -> int:
             for tree in made:
                 remove_tree(tree)
     rows = compare_runs(
-        [r["rows"] for r in runs["base"]], [r["rows"] for r in runs["head"]], aliases
+        [r["rows"] for r in runs["base"]], [r["rows"] for r in runs["head"]], aliases, args.ratios
     )
     print(table(table_rows(rows), COLUMNS))
     failed = [f"{side} round {i + 1}" for side, rs in runs.items()

@@ -208,3 +208,17 @@ def test_an_alias_matches_a_renamed_benchmark_or_metric():
 def test_a_malformed_alias_is_a_clear_error(bad):
     with pytest.raises(ValueError, match="an alias is OLD=NEW"):
         compare.parse_alias(bad)
+
+
+def test_ratios_compare_the_rows_ratio_column_as_a_metric_of_its_own():
+    def rows(value, ratio):
+        return [{**row(value, "step-locked"), "ratio": ratio}, row(1.0, "no ratio")]
+
+    # the figure itself doubled (a faster core), its same-run ratio did not move
+    base, head = [rows(10.0, 0.5), rows(10.2, 0.51)], [rows(20.0, 0.505), rows(20.4, 0.5)]
+    result = {r["metric"]: r for r in compare.compare_runs(base, head, ratios=True)}
+    assert list(result) == ["step-locked", "step-locked [ratio]", "no ratio"]
+    assert result["step-locked"]["verdict"] == Verdict.HIGHER
+    assert result["step-locked [ratio]"]["verdict"] == Verdict.WITHIN_NOISE
+    assert result["step-locked [ratio]"]["unit"] == "ratio"
+    assert len(compare.compare_runs(base, head)) == 2
