@@ -17,7 +17,8 @@ itself. Builds run before the lock is taken.
 Rows are matched by (benchmark, metric); numbers inside a metric's parentheses
 are run-dependent counts ("(0 of 4711 lost)") and match any count; --alias OLD=NEW
 (repeatable) matches a base benchmark, or 'benchmark :: metric', that the head
-renamed. With --ratios each row's ratio column (the figure against a limit or
+renamed; a name that one run gives twice is told apart by its order ("name
+[2]"). With --ratios each row's ratio column (the figure against a limit or
 another figure of the same run, e.g. step-locked against alone) is compared as
 well, as "<metric> [ratio]": a same-run ratio cancels much of what the load and
 a changed physics core do to both its figures. Per metric:
@@ -144,10 +145,17 @@ def _collect(
         entry["values"].append(None if value is None else float(value))
 
     for rows in runs:
+        seen: dict[tuple[str, str], int] = {}
         for row in rows:
             if not isinstance(row, dict) or "value" not in row:
                 raise ValueError(f"a bench row needs a 'value': {row!r}")
-            key = _renamed(metric_key(row), aliases)
+            key = metric_key(row)
+            # a name a run gives twice (bench_gait's "CPU of gait_planner" per rate)
+            # is told apart by its order: "name [2]"
+            seen[key] = seen.get(key, 0) + 1
+            if seen[key] > 1:
+                key = (key[0], f"{key[1]} [{seen[key]}]")
+            key = _renamed(key, aliases)
             add(key, row.get("unit"), row["value"])
             if ratios and row.get("ratio") is not None:
                 add((key[0], key[1] + RATIO_SUFFIX), "ratio", row["ratio"])

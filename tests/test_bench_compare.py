@@ -222,3 +222,10 @@ def test_ratios_compare_the_rows_ratio_column_as_a_metric_of_its_own():
     assert result["step-locked [ratio]"]["verdict"] == Verdict.WITHIN_NOISE
     assert result["step-locked [ratio]"]["unit"] == "ratio"
     assert len(compare.compare_runs(base, head)) == 2
+
+
+def test_a_name_given_twice_in_a_run_is_told_apart_by_its_order():
+    both = [[row(1.0, "CPU"), row(9.0, "CPU")]] * 2
+    result = compare.compare_runs(both, both)
+    assert [(r["metric"], r["base"]["median"]) for r in result] == [("CPU", 1.0), ("CPU [2]", 9.0)]
+    assert {r["verdict"] for r in result} == {Verdict.WITHIN_NOISE}
