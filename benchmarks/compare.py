@@ -305,7 +305,11 @@ def clean_env() -> dict[str, str]:
     """
     drop = {"VIRTUAL_ENV", "PYTHONPATH", "AMENT_PREFIX_PATH", "CMAKE_PREFIX_PATH",
             "COLCON_PREFIX_PATH", "LD_LIBRARY_PATH", "SNAKE_WS", "ROS_DOMAIN_ID",
-            "PYTHONHOME"}  # fmt: skip
+            "PYTHONHOME",
+            # the wheels' bootstrapper re-executes Python once with LD_LIBRARY_PATH set
+            # and marks it done here; left set, the other tree's Python skips that step
+            # and finds no librcl
+            "_ROS_WHEELS_BOOTSTRAP_COMPLETE"}  # fmt: skip
     inside = (str(ROOT), str(TREES))
     env = {k: v for k, v in os.environ.items() if k not in drop and not any(p in v for p in inside)}
     path = os.environ.get("PATH", "").split(os.pathsep)

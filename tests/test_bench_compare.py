@@ -177,10 +177,12 @@ def test_the_table_has_one_line_per_metric():
 def test_clean_env_drops_the_trees_and_the_domain(monkeypatch):
     monkeypatch.setenv("VIRTUAL_ENV", str(compare.ROOT / ".venv"))
     monkeypatch.setenv("ROS_DOMAIN_ID", "7")
+    monkeypatch.setenv("_ROS_WHEELS_BOOTSTRAP_COMPLETE", "1")
     monkeypatch.setenv("SOMETHING_ELSE", "kept")
     monkeypatch.setenv("PATH", f"{compare.ROOT}/.venv/bin:{compare.TREES}/x/bin:/usr/bin")
     env = compare.clean_env()
     assert "VIRTUAL_ENV" not in env and "ROS_DOMAIN_ID" not in env
+    assert "_ROS_WHEELS_BOOTSTRAP_COMPLETE" not in env
     assert env["SOMETHING_ELSE"] == "kept"
     assert env["PATH"] == "/usr/bin"
 
