@@ -21,7 +21,8 @@ renamed; a name that one run gives twice is told apart by its order ("name
 [2]"). With --ratios each row's ratio column (the figure against a limit or
 another figure of the same run, e.g. step-locked against alone) is compared as
 well, as "<metric> [ratio]": a same-run ratio cancels much of what the load and
-a changed physics core do to both its figures. Per metric:
+a changed physics core do to both its figures. A ratio that is its figure times
+one constant in every run (against a fixed limit) says nothing new and is left out. Per metric:
 median and range (min..max) over the rounds on each side, ratio = head median /
 base median, and the verdict (compare_runs):
 
@@ -33,8 +34,9 @@ base median, and the verdict (compare_runs):
                 metric: read its unit);
   only in base / only in head  the metric exists in one tree only.
 
-The table goes to stdout, the rows (with every round's value and the load
-average around every run) to ros2_ws/log/bench-compare.json.
+The table goes to stdout and as Markdown to ros2_ws/log/bench-compare.md, the
+rows (with every round's value and the load average around every run) to
+ros2_ws/log/bench-compare.json.
 """
 
 from __future__ import annotations
@@ -57,6 +59,10 @@ from enum import StrEnum
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+if str(HERE) not in sys.path:  # run_all's table, as when run_all.py runs a bench
+    sys.path.insert(0, str(HERE))
+from run_all import fmt, table  # noqa: E402
+
 ROOT = HERE.parent
 TREES = Path("/tmp/snake-bench-compare")
 COLUMNS = ("benchmark", "metric", "unit", "base", "base range", "head", "head range",
@@ -140,9 +146,11 @@ def _collect(
 ) -> dict[tuple[str, str], dict]:
     out: dict[tuple[str, str], dict] = {}
 
-    def add(key, unit, value):
-        entry = out.setdefault(key, {"unit": unit, "values": []})
+    def add(key, unit, value, of=None):
+        entry = out.setdefault(key, {"unit": unit, "values": [], "factors": []})
         entry["values"].append(None if value is None else float(value))
+        if of:  # a ratio row: how it relates to its figure
+            entry["factors"].append(float(value) / float(of))
 
     for rows in runs:
         seen: dict[tuple[str, str], int] = {}
@@ -158,7 +166,7 @@ def _collect(
             key = _renamed(key, aliases)
             add(key, row.get("unit"), row["value"])
             if ratios and row.get("ratio") is not None:
-                add((key[0], key[1] + RATIO_SUFFIX), "ratio", row["ratio"])
+                add((key[0], key[1] + RATIO_SUFFIX), "ratio", row["ratio"], of=row["value"])
     return out
 
 
@@ -199,6 +207,8 @@ def compare_runs(
     rows = []
     for key in [*base, *(k for k in head if k not in base)]:
         b, h = base.get(key), head.get(key)
+        if _fixed_factor(b, h):
+            continue
         sb = summarise(b["values"]) if b else None
         sh = summarise(h["values"]) if h else None
         ratio, noise = None, math.nan
@@ -221,6 +231,14 @@ def compare_runs(
             "verdict": result.value,
         })  # fmt: skip
     return rows
+
+
+def _fixed_factor(*entries: dict | None) -> bool:
+    """A ratio row that is its figure times one constant (a fixed limit) in every run."""
+    factors = [f for e in entries if e for f in e.get("factors", [])]
+    if not factors or any(e and len(e["factors"]) != len(e["values"]) for e in entries):
+        return False
+    return max(factors) - min(factors) <= 1e-9 * max(abs(f) for f in factors)
 
 
 def _side(summary: Summary | None, entry: dict | None) -> dict | None:
@@ -253,6 +271,13 @@ def table_rows(rows: list[dict]) -> list[dict]:
         }
         for r in rows
     ]
+
+
+def markdown(rows: list[dict], columns: Sequence[str] = COLUMNS) -> str:
+    """table_rows' cells as a Markdown table (for the docs pages' bench sections)."""
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    lines += ["| " + " | ".join(fmt(r.get(c)) for c in columns) + " |" for r in rows]
+    return "\n".join(lines)
 
 
 # --- running the benches in two trees (everything below has side effects) ---
@@ -382,9 +407,6 @@ def main(argv: list[str]) -> int:
         aliases = dict(parse_alias(a) for a in args.alias)
     except ValueError as exc:
         parser.error(str(exc))
-    sys.path.insert(0, str(HERE))
-    from run_all import table
-
     made = []
     try:
         base = prepare_tree(args.base)
@@ -423,6 +445,7 @@ def main(argv: list[str]) -> int:
         print(f"load average {side}: before {before}, after {after}", file=sys.stderr)
     log = ROOT / "ros2_ws" / "log"
     log.mkdir(parents=True, exist_ok=True)
+    (log / "bench-compare.md").write_text(markdown(table_rows(rows)) + "\n")
     (log / "bench-compare.json").write_text(
         json.dumps({"commits": commits, "names": args.names, "aliases": aliases, "runs": runs,
                     "rows": rows},

@@ -226,8 +226,25 @@ def test_ratios_compare_the_rows_ratio_column_as_a_metric_of_its_own():
     assert len(compare.compare_runs(base, head)) == 2
 
 
+def test_a_ratio_against_a_fixed_limit_is_left_out():
+    def rows(value):  # the ratio is the value over a 200/s wire limit in every run
+        return [{**row(value, "cycles/s"), "ratio": value / 200.0}]
+
+    base, head = [rows(150.0), rows(170.0)], [rows(160.0), rows(180.0)]
+    result = compare.compare_runs(base, head, ratios=True)
+    assert [r["metric"] for r in result] == ["cycles/s"]
+
+
 def test_a_name_given_twice_in_a_run_is_told_apart_by_its_order():
     both = [[row(1.0, "CPU"), row(9.0, "CPU")]] * 2
     result = compare.compare_runs(both, both)
     assert [(r["metric"], r["base"]["median"]) for r in result] == [("CPU", 1.0), ("CPU [2]", 9.0)]
     assert {r["verdict"] for r in result} == {Verdict.WITHIN_NOISE}
+
+
+def test_the_markdown_table_has_a_header_and_one_line_per_metric():
+    result = compare.compare_runs(runs(1.0, 2.0), runs(3.0, 3.0))
+    lines = compare.markdown(compare.table_rows(result)).splitlines()
+    assert lines[0].startswith("| benchmark | metric |") and lines[1].startswith("|---|")
+    assert lines[2].split(" | ")[-1] == "head higher |"
+    assert len(lines) == 3
