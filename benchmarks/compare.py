@@ -1,7 +1,8 @@
 """Same-run comparison of `make bench` figures between a base revision and this tree.
 
 Usage: compare.py BASE [NAME_SUBSTRING ...] [--rounds N] [--head REV] [--keep]
-                  [--alias OLD=NEW ...] [--ratios]
+                  [--alias OLD=NEW ...] [--ratios] [--markdown]
+       compare.py --from bench-compare.json [--alias ...] [--ratios] [--markdown]
 
 BASE is checked out into a git worktree under /tmp/snake-bench-compare/<commit>
 and built there with its own `make build` (its own venv and ros2_ws; a tree kept
@@ -36,7 +37,8 @@ base median, and the verdict (compare_runs):
 
 The table goes to stdout and as Markdown to ros2_ws/log/bench-compare.md, the
 rows (with every round's value and the load average around every run) to
-ros2_ws/log/bench-compare.json.
+ros2_ws/log/bench-compare.json; --from compares such a file's runs again (other
+aliases, --ratios) without running anything.
 """
 
 from __future__ import annotations
@@ -381,32 +383,8 @@ def bench_lock():
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
-def main(argv: list[str]) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("base", help="base revision (a commit, tag or branch)")
-    parser.add_argument("names", nargs="*", help="bench module name substrings (run_all.py)")
-    parser.add_argument("--rounds", type=int, default=2, help="runs per side, >= 2 (default 2)")
-    parser.add_argument("--head", help="head revision (default: this tree as it is)")
-    parser.add_argument("--keep", action="store_true", help="keep the built worktrees")
-    parser.add_argument(
-        "--ratios",
-        action="store_true",
-        help="compare each row's ratio column (against a same-run figure) too",
-    )
-    parser.add_argument(
-        "--alias",
-        action="append",
-        default=[],
-        metavar="OLD=NEW",
-        help="a base benchmark (or 'benchmark :: metric') that the head names NEW",
-    )
-    args = parser.parse_args(argv)
-    if args.rounds < 2:
-        parser.error("--rounds must be at least 2: one run has no spread to judge noise by")
-    try:
-        aliases = dict(parse_alias(a) for a in args.alias)
-    except ValueError as exc:
-        parser.error(str(exc))
+def measure(args) -> tuple[dict, dict[str, list[dict]]]:
+    """Build both trees, run the benches alternating; the commits and every run."""
     made = []
     try:
         base = prepare_tree(args.base)
@@ -434,23 +412,72 @@ def main(argv: list[str]) -> int:
         if not args.keep:
             for tree in made:
                 remove_tree(tree)
+    return commits, runs
+
+
+def main(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("base", nargs="?", help="base revision (a commit, tag or branch)")
+    parser.add_argument("names", nargs="*", help="bench module name substrings (run_all.py)")
+    parser.add_argument("--rounds", type=int, default=2, help="runs per side, >= 2 (default 2)")
+    parser.add_argument("--head", help="head revision (default: this tree as it is)")
+    parser.add_argument("--keep", action="store_true", help="keep the built worktrees")
+    parser.add_argument(
+        "--ratios",
+        action="store_true",
+        help="compare each row's ratio column (against a same-run figure) too",
+    )
+    parser.add_argument(
+        "--alias",
+        action="append",
+        default=[],
+        metavar="OLD=NEW",
+        help="a base benchmark (or 'benchmark :: metric') that the head names NEW",
+    )
+    parser.add_argument(
+        "--from",
+        dest="source",
+        type=Path,
+        help="compare the runs of an earlier bench-compare.json again (no bench runs)",
+    )
+    parser.add_argument("--markdown", action="store_true", help="print the table as Markdown")
+    args = parser.parse_args(argv)
+    if args.rounds < 2:
+        parser.error("--rounds must be at least 2: one run has no spread to judge noise by")
+    if (args.base is None) == (args.source is None):
+        parser.error("give either BASE or --from FILE")
+    try:
+        aliases = dict(parse_alias(a) for a in args.alias)
+    except ValueError as exc:
+        parser.error(str(exc))
+    if args.source:
+        try:
+            saved = json.loads(args.source.read_text())
+            commits, runs = saved["commits"], saved["runs"]
+        except (OSError, ValueError, KeyError) as exc:
+            parser.error(f"{args.source} is not a bench-compare.json: {exc}")
+    else:
+        commits, runs = measure(args)
     rows = compare_runs(
         [r["rows"] for r in runs["base"]], [r["rows"] for r in runs["head"]], aliases, args.ratios
     )
-    print(table(table_rows(rows), COLUMNS))
+    cells = table_rows(rows)
+    print(markdown(cells) if args.markdown else table(cells, COLUMNS))
+    print(f"base {commits['base']}, head {commits['head']}", file=sys.stderr)
     failed = [f"{side} round {i + 1}" for side, rs in runs.items()
               for i, r in enumerate(rs) if r["returncode"]]  # fmt: skip
-    loads = [(side, r["load_before"], r["load_after"]) for side, rs in runs.items() for r in rs]
-    for side, before, after in loads:
-        print(f"load average {side}: before {before}, after {after}", file=sys.stderr)
-    log = ROOT / "ros2_ws" / "log"
-    log.mkdir(parents=True, exist_ok=True)
-    (log / "bench-compare.md").write_text(markdown(table_rows(rows)) + "\n")
-    (log / "bench-compare.json").write_text(
-        json.dumps({"commits": commits, "names": args.names, "aliases": aliases, "runs": runs,
-                    "rows": rows},
-                   indent=1)
-    )  # fmt: skip
+    for side, rs in runs.items():
+        for r in rs:
+            print(f"load average {side}: before {r['load_before']}, after {r['load_after']}, "
+                  f"{r['seconds']} s", file=sys.stderr)  # fmt: skip
+    if not args.source:
+        log = ROOT / "ros2_ws" / "log"
+        log.mkdir(parents=True, exist_ok=True)
+        (log / "bench-compare.md").write_text(markdown(cells) + "\n")
+        (log / "bench-compare.json").write_text(
+            json.dumps({"commits": commits, "names": args.names, "aliases": aliases,
+                        "runs": runs, "rows": rows}, indent=1)
+        )  # fmt: skip
     if failed:
         print(f"compare: bench runs failed: {', '.join(failed)}", file=sys.stderr)
     return 1 if failed else 0
