@@ -438,7 +438,8 @@ def main(argv: list[str]) -> int:
         "--from",
         dest="source",
         type=Path,
-        help="compare the runs of an earlier bench-compare.json again (no bench runs)",
+        help="compare the runs of an earlier bench-compare.json again (no bench runs; "
+        "its aliases unless --alias is given)",
     )
     parser.add_argument("--markdown", action="store_true", help="print the table as Markdown")
     args = parser.parse_args(argv)
@@ -454,6 +455,7 @@ def main(argv: list[str]) -> int:
         try:
             saved = json.loads(args.source.read_text())
             commits, runs = saved["commits"], saved["runs"]
+            aliases = aliases or saved.get("aliases", {})  # as measured, unless given anew
         except (OSError, ValueError, KeyError) as exc:
             parser.error(f"{args.source} is not a bench-compare.json: {exc}")
     else:
