@@ -1,7 +1,7 @@
 """Same-run comparison of `make bench` figures between a base revision and this tree.
 
 Usage: compare.py BASE [NAME_SUBSTRING ...] [--rounds N] [--head REV] [--keep]
-                  [--alias OLD=NEW ...] [--ratios] [--markdown]
+                  [--alias OLD => NEW ...] [--ratios] [--markdown]
        compare.py --from bench-compare.json [--alias ...] [--ratios] [--markdown]
 
 BASE is checked out into a git worktree under /tmp/snake-bench-compare/<commit>
@@ -16,7 +16,7 @@ $SNAKE_BENCH_LOCK), so do not wrap this in flock yourself: it would wait for
 itself. Builds run before the lock is taken.
 
 Rows are matched by (benchmark, metric); numbers inside a metric's parentheses
-are run-dependent counts ("(0 of 4711 lost)") and match any count; --alias OLD=NEW
+are run-dependent counts ("(0 of 4711 lost)") and match any count; --alias OLD => NEW
 (repeatable) matches a base benchmark, or 'benchmark :: metric', that the head
 renamed; a name that one run gives twice is told apart by its order ("name
 [2]"). With --ratios each row's ratio column (the figure against a limit or
@@ -122,12 +122,15 @@ def metric_key(row: dict) -> tuple[str, str]:
     return str(benchmark), metric
 
 
+ALIAS_ARROW = "=>"  # not "=": metric names hold "N=8"
+
+
 def parse_alias(text: str) -> tuple[str, str]:
-    """'OLD=NEW' (a benchmark's name, or 'benchmark :: metric') as a pair."""
-    old, sep, new = text.partition("=")
+    """'OLD => NEW' (a benchmark's name, or 'benchmark :: metric') as a pair."""
+    old, sep, new = text.partition(ALIAS_ARROW)
     if not sep or not old.strip() or not new.strip() or (" :: " in old) != (" :: " in new):
         raise ValueError(
-            f"an alias is OLD=NEW, both a benchmark or both 'benchmark :: metric': {text!r}"
+            f"an alias is OLD => NEW, both a benchmark or both 'benchmark :: metric': {text!r}"
         )
     return old.strip(), new.strip()
 
@@ -431,7 +434,7 @@ def main(argv: list[str]) -> int:
         "--alias",
         action="append",
         default=[],
-        metavar="OLD=NEW",
+        metavar="'OLD => NEW'",
         help="a base benchmark (or 'benchmark :: metric') that the head names NEW",
     )
     parser.add_argument(

@@ -191,9 +191,11 @@ def test_an_alias_matches_a_renamed_benchmark_or_metric():
     base = [[row(100.0, "rate", "stream"), row(5.0, "CPU idle", "stream")]] * 2
     head = [[row(101.0, "rate", "stream, alone"), row(5.0, "CPU of node", "stream, alone")]] * 2
     aliases = dict(
-        map(compare.parse_alias, ["stream=stream, alone",
-                                  "stream :: CPU idle=stream, alone :: CPU of node"])
+        map(compare.parse_alias, ["stream => stream, alone",
+                                  "stream :: CPU idle => stream, alone :: CPU of node",
+                                  "core :: N=8 => core :: N=8, v1"])
     )  # fmt: skip
+    assert aliases["core :: N=8"] == "core :: N=8, v1"  # an '=' in a name is no separator
     result = compare.compare_runs(base, head, aliases)
     assert [(r["benchmark"], r["metric"], r["verdict"]) for r in result] == [
         ("stream, alone", "rate", Verdict.HIGHER),
@@ -206,9 +208,9 @@ def test_an_alias_matches_a_renamed_benchmark_or_metric():
     }
 
 
-@pytest.mark.parametrize("bad", ["no-equals", "=new", "a :: m=b", "old="])
+@pytest.mark.parametrize("bad", ["no-arrow", "N=8", "=> new", "a :: m => b", "old =>"])
 def test_a_malformed_alias_is_a_clear_error(bad):
-    with pytest.raises(ValueError, match="an alias is OLD=NEW"):
+    with pytest.raises(ValueError, match="an alias is OLD => NEW"):
         compare.parse_alias(bad)
 
 
