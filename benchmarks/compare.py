@@ -23,7 +23,8 @@ renamed; a name that one run gives twice is told apart by its order ("name
 another figure of the same run, e.g. step-locked against alone) is compared as
 well, as "<metric> [ratio]": a same-run ratio cancels much of what the load and
 a changed physics core do to both its figures. A ratio that is its figure times
-one constant in every run (against a fixed limit) says nothing new and is left out. Per metric:
+one constant in every run of either tree (against a fixed limit) says nothing new,
+or is not the same ratio as the other tree's, and is left out. Per metric:
 median and range (min..max) over the rounds on each side, ratio = head median /
 base median, and the verdict (compare_runs):
 
@@ -239,11 +240,18 @@ def compare_runs(
 
 
 def _fixed_factor(*entries: dict | None) -> bool:
-    """A ratio row that is its figure times one constant (a fixed limit) in every run."""
-    factors = [f for e in entries if e for f in e.get("factors", [])]
-    if not factors or any(e and len(e["factors"]) != len(e["values"]) for e in entries):
-        return False
-    return max(factors) - min(factors) <= 1e-9 * max(abs(f) for f in factors)
+    """A ratio row that is its figure times one constant in every run of either side.
+
+    Against a fixed limit a ratio repeats its figure's line; and when one tree's
+    ratio is against a constant and the other's against a figure of the run (an
+    alias to another metric), the two are not the same ratio.
+    """
+    for entry in entries:
+        factors = entry.get("factors", []) if entry else []
+        complete = factors and len(factors) == len(entry["values"])
+        if complete and max(factors) - min(factors) <= 1e-9 * max(abs(f) for f in factors):
+            return True
+    return False
 
 
 def _side(summary: Summary | None, entry: dict | None) -> dict | None:

@@ -219,7 +219,7 @@ def test_ratios_compare_the_rows_ratio_column_as_a_metric_of_its_own():
         return [{**row(value, "step-locked"), "ratio": ratio}, row(1.0, "no ratio")]
 
     # the figure itself doubled (a faster core), its same-run ratio did not move
-    base, head = [rows(10.0, 0.5), rows(10.2, 0.51)], [rows(20.0, 0.505), rows(20.4, 0.5)]
+    base, head = [rows(10.0, 0.5), rows(10.2, 0.49)], [rows(20.0, 0.505), rows(20.4, 0.5)]
     result = {r["metric"]: r for r in compare.compare_runs(base, head, ratios=True)}
     assert list(result) == ["step-locked", "step-locked [ratio]", "no ratio"]
     assert result["step-locked"]["verdict"] == Verdict.HIGHER
@@ -235,6 +235,9 @@ def test_a_ratio_against_a_fixed_limit_is_left_out():
     base, head = [rows(150.0), rows(170.0)], [rows(160.0), rows(180.0)]
     result = compare.compare_runs(base, head, ratios=True)
     assert [r["metric"] for r in result] == ["cycles/s"]
+    # one side against a constant, the other against a figure of its run: not one ratio
+    other = [[{**row(v, "cycles/s"), "ratio": r}] for v, r in ((160.0, 0.5), (180.0, 0.7))]
+    assert len(compare.compare_runs(base, other, ratios=True)) == 1
 
 
 def test_a_name_given_twice_in_a_run_is_told_apart_by_its_order():
