@@ -8,6 +8,7 @@ with numpy from the same values.
 from __future__ import annotations
 
 import importlib.util
+import json
 import math
 import sys
 from pathlib import Path
@@ -253,3 +254,44 @@ def test_the_markdown_table_has_a_header_and_one_line_per_metric():
     assert lines[0].startswith("| benchmark | metric |") and lines[1].startswith("|---|")
     assert lines[2].split(" | ")[-1] == "head higher |"
     assert len(lines) == 3
+
+
+def saved_comparison(path, base_values, head_values, aliases=None):
+    """A bench-compare.json as main writes it, with made-up runs."""
+
+    def run(value):
+        return {"returncode": 0, "seconds": 1.0, "load_before": [1.0, 1.0, 1.0],
+                "load_after": [1.0, 1.0, 1.0], "rows": [row(value)]}  # fmt: skip
+
+    path.write_text(json.dumps({
+        "commits": {"base": "a" * 40, "head": "b" * 40, "head_dirty": False},
+        "aliases": aliases or {},
+        "runs": {"base": [run(v) for v in base_values], "head": [run(v) for v in head_values]},
+    }))  # fmt: skip
+    return path
+
+
+def test_from_reads_a_saved_comparison_again_without_running_anything(tmp_path, capsys):
+    saved = saved_comparison(tmp_path / "saved.json", [100.0, 110.0], [150.0, 160.0])
+    assert compare.main(["--from", str(saved), "--markdown"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[2] == (
+        "| bench | rate | 1/s | 105 | 100..110 | 155 | 150..160 | 1.476 | ±9.5% | head higher |"
+    )
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["saved.json"]  # nothing written
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["HEAD", "--rounds", "1"], "at least 2"),
+        ([], "either BASE or --from"),
+        (["--from", "/nonexistent/bench-compare.json"], "not a bench-compare.json"),
+        (["HEAD", "--alias", "no arrow"], "an alias is OLD => NEW"),
+    ],
+)
+def test_bad_arguments_are_refused_before_anything_is_built(argv, message, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        compare.main(argv)
+    assert exit_.value.code == 2
+    assert message in capsys.readouterr().err
