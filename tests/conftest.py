@@ -13,7 +13,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 # with its series): importable whether or not pytest collects those folders in this run.
 sys.path.extend(str(d) for d in sorted(Path(__file__).resolve().parent.parent.glob("snake_*/test")))
 
-from harness import Graph, HarnessError
+from harness import Graph
 from snake_common.testing import ros_domain  # noqa: F401 - the packages' test/ use it too
 
 REPO = Path(__file__).resolve().parent.parent
@@ -32,14 +32,10 @@ def pytest_runtest_makereport(item, call):
 def graph(request):
     """Start node processes and talk to them; all stopped cleanly at the end."""
     harness = Graph(node_name=f"test_probe_{os.getpid()}")
-    problems: list[str] = []
     try:
         yield harness
     finally:
-        problems = harness.stop_all()
-        harness.shutdown()
-    if problems:
-        raise HarnessError("\n\n".join(problems))
+        harness.finish()
 
 
 @pytest.fixture

@@ -20,10 +20,10 @@ from pathlib import Path
 
 from snake_common.domains import NoFreeDomainError, claim_domain_id
 from snake_common.params import ParameterError, joint_names, lookup, parse_assignment, resolve
+from snake_common.processes import ProcessError
 
 from snake_analysis import analyses, experiments, report, run_warnings
 from snake_analysis import friction as fr
-from snake_analysis.processes import ProcessError
 from snake_analysis.recording import RecordingError
 from snake_analysis.results import write_summary
 from snake_analysis.runner import Graph, Progress, RunSpec, experiment_params, known_specs

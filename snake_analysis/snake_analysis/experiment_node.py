@@ -17,12 +17,12 @@ from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from snake_common.processes import ProcessError
 from snake_common.spin_thread import SpunNode
 from snake_common.stamps import seconds
 from std_srvs.srv import Trigger
 
 from snake_analysis.conversions import parameter_msgs
-from snake_analysis.processes import ProcessError
 from snake_msgs.action import Locomote
 from snake_msgs.msg import GaitState
 

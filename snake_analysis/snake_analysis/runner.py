@@ -26,10 +26,9 @@ from typing import Any
 
 from snake_common.node_args import ros_arguments
 from snake_common.params import SHARED, resolve
+from snake_common.processes import NodeProcess, ProcessError, wait_until
 from snake_common.stamps import seconds
 from snake_record.selection import STACK_TOPICS
-
-from snake_analysis.processes import NodeProcess, ProcessError, wait_for
 
 NAMESPACE = "/snake"
 # docs/design.md's topic table: what every bag holds (the hand-started recorder's default too).
@@ -220,7 +219,7 @@ class Graph:
         if self.abort.is_set():
             raise ProcessError("aborted")
         for p in self.procs.values():
-            p.check_alive()
+            p.check_running()
 
     def _start(self, spec: RunSpec, bag: Path) -> None:
         logs = self.out_dir / "logs" / spec.name
@@ -241,15 +240,16 @@ class Graph:
             ("gait_planner", common, spec.gait_remaps),
         ):
             args = ros_arguments(params, namespace=NAMESPACE, remaps=remaps)
-            self.procs[name] = NodeProcess(name, args, env, logs / f"{name}.log")
+            self.procs[name] = NodeProcess(name, args, env, log=logs / f"{name}.log",
+                                           new_session=True)  # fmt: skip
         self.client = self.client_factory(self.domain_id)
         if spec.gait_remaps:
             self.client.command_publisher()  # the runner commands: its topic must be recorded
-        wait_for(
+        wait_until(
             lambda: not self.client.recorder_subscribed(REQUIRED),
             STARTUP_TIMEOUT_S,
             "the recorder to subscribe to " + ", ".join(REQUIRED),
-            list(self.procs.values()),
+            processes=self.procs.values(),
         )
 
     def _reset(self, spec: RunSpec, bag: Path) -> None:
@@ -294,9 +294,9 @@ class Graph:
             for p in running:
                 p.interrupt()
             for p in running:
-                codes[p.name] = p.stop()
-                if codes[p.name] not in (0, None):
-                    tails[p.name] = p.tail(3)
+                codes[p.label] = p.stop()
+                if codes[p.label] not in (0, None):
+                    tails[p.label] = p.tail(3)
         self.procs = {}
         self.tails = tails
         return codes
@@ -330,7 +330,7 @@ def _settle(client, procs, sim_seconds: float = 0.3, timeout: float = 10.0) -> N
         return g is not None and seconds(g.header.stamp) >= start + sim_seconds
 
     try:
-        wait_for(later, timeout, "sim time to advance after the gait", procs)
+        wait_until(later, timeout, "sim time to advance after the gait", processes=procs)
     except ProcessError:
         time.sleep(0.2)  # a gait_planner that stops publishing when idle: give DDS a moment
 
@@ -346,7 +346,8 @@ def _quiet(client, procs, quiet_s: float = 0.25, timeout: float = 10.0) -> None:
             heard[:] = [now, time.monotonic()]
         return time.monotonic() - heard[1] >= quiet_s
 
-    wait_for(ceased, timeout, "joint_commands to cease after the sim was held", procs)
+    wait_until(ceased, timeout, "joint_commands to cease after the sim was held",
+               processes=procs)  # fmt: skip
 
 
 # Settings every experiment starts the graph with (the user's --param overrides).

@@ -1,123 +1,25 @@
 """Node processes over real DDS and a probe node to watch them: the integration tests'
 harness (tests/harness.py) and the benchmarks' graph.
 
-- Graph: starts node executables as their own processes, owns an rclpy node on
-  a fresh context in this process (a SpunNode), and waits on topics, messages
-  and services with timeouts. Every process is stopped with SIGINT at the end
-  and must exit with code 0 and no traceback.
-- wait_until(): poll a condition with a timeout (never a bare sleep).
+Graph starts node executables as their own processes (snake_common.processes.
+NodeProcess, which the experiment runner uses too), owns an rclpy node on a fresh
+context in this process (a SpunNode), and waits on topics, messages and services
+with timeouts (processes.wait_until). Every process is stopped with SIGINT at the
+end and must exit with code 0 and no traceback.
 """
 
 from __future__ import annotations
 
 import os
-import re
-import shutil
-import signal
-import subprocess
-import tempfile
 import threading
-import time
 from collections.abc import Callable, Iterable, Mapping
-from pathlib import Path
 from typing import Any
 
 from snake_common.node_args import ros_arguments
+from snake_common.processes import NodeProcess, ProcessError, wait_until
 from snake_common.spin_thread import SpunNode
 
-
-class HarnessError(AssertionError):
-    """A wait timed out or a process misbehaved; the message says which."""
-
-
-def wait_until(
-    predicate: Callable[[], Any],
-    timeout: float,
-    message: str | Callable[[], str] = "condition",
-    interval: float = 0.01,
-) -> Any:
-    """Poll predicate until it returns something truthy; return that value."""
-    deadline = time.monotonic() + timeout
-    while True:
-        value = predicate()
-        if value:
-            return value
-        if time.monotonic() >= deadline:
-            text = message() if callable(message) else message
-            raise HarnessError(f"timed out after {timeout:.1f} s waiting for {text}")
-        time.sleep(interval)
-
-
-class NodeProcess:
-    """One executable running as its own process, output captured to a file."""
-
-    def __init__(self, argv: list[str], env: Mapping[str, str], label: str):
-        self.label = label
-        self.argv = argv
-        self._log = tempfile.NamedTemporaryFile(  # noqa: SIM115 - lives with the process
-            prefix=f"{label}-", suffix=".log", delete=False
-        )
-        self.log_path = Path(self._log.name)
-        self.popen = subprocess.Popen(
-            argv,
-            stdin=subprocess.DEVNULL,
-            stdout=self._log,
-            stderr=subprocess.STDOUT,
-            env=dict(env),
-        )
-        self.expected_exit: int | None = 0
-
-    @property
-    def pid(self) -> int:
-        return self.popen.pid
-
-    def running(self) -> bool:
-        return self.popen.poll() is None
-
-    def output(self) -> str:
-        return self.log_path.read_text(errors="replace")
-
-    def wait_for_output(self, pattern: str, timeout: float = 10.0) -> re.Match:
-        regex = re.compile(pattern)
-
-        def found():
-            match = regex.search(self.output())
-            if match is None and not self.running():
-                raise HarnessError(
-                    f"{self.label} exited with {self.popen.returncode} before printing "
-                    f"{pattern!r}:\n{self.output()}"
-                )
-            return match
-
-        return wait_until(found, timeout, lambda: f"{self.label} to print {pattern!r}")
-
-    def send_signal(self, sig: int) -> None:
-        if self.running():
-            self.popen.send_signal(sig)
-
-    def stop(self, timeout: float = 15.0, sig: int = signal.SIGINT) -> int:
-        """Stop like Ctrl-C does and return the exit code (killing if it hangs)."""
-        self.send_signal(sig)
-        try:
-            code = self.popen.wait(timeout)
-        except subprocess.TimeoutExpired:
-            self.popen.kill()
-            self.popen.wait()
-            raise HarnessError(
-                f"{self.label} did not exit within {timeout} s of signal {sig}:\n{self.output()}"
-            ) from None
-        self._log.close()
-        return code
-
-    def assert_clean_exit(self) -> None:
-        code = self.popen.returncode
-        text = self.output()
-        if self.expected_exit is not None and code != self.expected_exit:
-            raise HarnessError(f"{self.label} exited with {code}, expected 0:\n{text}")
-        if "Traceback (most recent call last)" in text:
-            raise HarnessError(f"{self.label} printed a traceback:\n{text}")
-        if "exception was never retrieved" in text:  # rclpy's word for a lost callback error
-            raise HarnessError(f"{self.label} printed a callback's lost exception:\n{text}")
+__all__ = ["Graph", "NodeProcess", "ProcessError", "wait_until"]
 
 
 class Graph(SpunNode):
@@ -145,20 +47,10 @@ class Graph(SpunNode):
         ros: bool = True,
     ) -> NodeProcess:
         """Start an executable found on PATH; ros=False passes no --ros-args."""
-        path = shutil.which(executable)
-        if path is None:
-            raise HarnessError(f"{executable!r} is not on PATH; source ros2_ws/setup.sh")
-        argv = [path, *args]
+        argv = list(args)
         if ros:
             argv += ros_arguments(params, ros_args, name, namespace)
-        full_env = dict(os.environ)
-        full_env.update(env or {})
-        full_env.setdefault("PYTHONUNBUFFERED", "1")
-        # A node outliving a killed test run stops by itself (snake_common.node_main).
-        full_env.setdefault("SNAKE_PARENT_PID", str(os.getpid()))
-        # Log lines reach the file as they happen, so wait_for_output can see them.
-        full_env.setdefault("RCUTILS_LOGGING_BUFFERED_STREAM", "0")
-        process = NodeProcess(argv, full_env, label=name or executable)
+        process = NodeProcess(executable, argv, {**os.environ, **(env or {})}, label=name)
         self.processes.append(process)
         return process
 
@@ -236,7 +128,7 @@ class Graph(SpunNode):
         client = self.client(srv_type, name)
         if not client.wait_for_service(timeout_sec=timeout):
             self.destroy(client)
-            raise HarnessError(f"timed out after {timeout:.1f} s waiting for service {name}")
+            raise ProcessError(f"timed out after {timeout:.1f} s waiting for service {name}")
         return client
 
     def call(self, name: str, srv_type: Any, request: Any = None, timeout: float = 10.0) -> Any:
@@ -254,14 +146,20 @@ class Graph(SpunNode):
         problems = []
         for process in reversed(self.processes):
             try:
-                if process.running():
-                    process.stop()
-                else:
-                    process.popen.wait()
+                process.stop()
                 process.assert_clean_exit()
-            except HarnessError as exc:
+            except ProcessError as exc:
                 problems.append(str(exc))
         return problems
 
     def shutdown(self) -> None:
         self.close()
+
+    def finish(self) -> None:
+        """The one teardown: stop_all, then shutdown; ProcessError with every problem found."""
+        try:
+            problems = self.stop_all()
+        finally:
+            self.shutdown()
+        if problems:
+            raise ProcessError("\n\n".join(problems))
