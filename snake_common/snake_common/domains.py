@@ -51,3 +51,18 @@ def release_domain_id(domain: int) -> None:
     handle = _held.pop(domain, None)
     if handle is not None:
         handle.close()
+
+
+_own: int | None = None  # the domain use_own_domain claimed for this process
+
+
+def use_own_domain() -> int:
+    """Claim a domain once per process and set it, with localhost-only discovery, in
+    os.environ: this process's nodes and the ones it starts then meet no other
+    session's graph, nor the robot's when run on the robot PC. Returns the id."""
+    global _own
+    if _own is None:
+        _own = claim_domain_id()
+    os.environ["ROS_DOMAIN_ID"] = str(_own)
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    return _own

@@ -7,20 +7,16 @@ installed packages. Imported by tests only: pytest is a test dependency.
 
 from __future__ import annotations
 
-import os
-
 import pytest
 from hypothesis import settings
 
-from snake_common.domains import claim_domain_id
+from snake_common.domains import use_own_domain
 
 # No per-example deadline: speed is the benchmarks' to measure, and on a loaded
 # machine (or the first example, which pays for lazy imports) a deadline fails
 # tests whose result is right. A test's own @settings still overrides it.
 settings.register_profile("snake", deadline=None)
 settings.load_profile("snake")
-
-_CLAIMED: int | None = None  # this process's domain, once ros_domain has claimed it
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -31,11 +27,5 @@ def ros_domain() -> int:
     nodes, nor the robot's graph when it runs on the robot PC.
     """
     # Every conftest imports this fixture, and pytest keeps one instance per conftest:
-    # claimed once per process, so a session over several folders has one domain.
-    global _CLAIMED
-    if _CLAIMED is None:
-        _CLAIMED = claim_domain_id()
-    domain = _CLAIMED
-    os.environ["ROS_DOMAIN_ID"] = str(domain)
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    return domain
+    # use_own_domain claims once per process, so a session over several folders has one.
+    return use_own_domain()
