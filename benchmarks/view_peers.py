@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import sys
 import threading
-import time
-from pathlib import Path
 
 DEPTH = 1000  # live_view.queue_depth's default: both ends get the same subscription history
 
@@ -40,23 +38,18 @@ def bare(topic: str) -> None:
 
 
 def client(url: str, topic: str) -> None:
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
-    from foxglove_client import FoxgloveClient
+    from snake_common.processes import wait_until
+    from snake_view.testing import FoxgloveClient
 
-    deadline = time.monotonic() + 30
-    while True:  # live_view may not listen yet
+    def connect() -> FoxgloveClient | None:
         try:
-            fg = FoxgloveClient(url)
-            break
+            return FoxgloveClient(url)
         except OSError:
-            if time.monotonic() > deadline:
-                raise
-            time.sleep(0.1)
+            return None  # live_view may not listen yet
+
+    fg = wait_until(connect, 30, f"live_view to listen at {url}", interval=0.1)
     with fg:
-        while not fg.has_channel(topic):
-            if time.monotonic() > deadline:
-                raise SystemExit(f"no channel {topic} at {url}")
-            time.sleep(0.01)
+        wait_until(lambda: fg.has_channel(topic), 30, f"a channel {topic} at {url}")
         fg.subscribe(topic)
         print("ready", flush=True)
         answer(lambda: fg.count(topic))

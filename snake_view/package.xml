@@ -19,6 +19,8 @@
   <exec_depend>foxglove_bridge</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <!-- testing.py: the independent Foxglove WebSocket client of the tests. -->
+  <test_depend>python3-websockets</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>snake_sim</test_depend>
   <test_depend>sensor_msgs</test_depend>

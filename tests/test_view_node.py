@@ -1,7 +1,7 @@
 """live_view as a real process against a running kinematic_sim, watched by a Foxglove client.
 
-The client (tests/foxglove_client.py) speaks the documented Foxglove WebSocket protocol and
-shares no code with snake_view; the CDR payloads are decoded by rosbags' deserializer from the
+The client (snake_view.testing) speaks the documented Foxglove WebSocket protocol and
+shares no code with the live view; the CDR payloads are decoded by rosbags' deserializer from the
 schema text the channel advertises (an independent reference decoder), and compared to what a
 plain rclpy subscription in the test receives from the sim.
 """
@@ -13,7 +13,6 @@ import threading
 from pathlib import Path
 
 import pytest
-from foxglove_client import FoxgloveClient
 from harness import wait_until
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -21,6 +20,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState, Range
 from snake_record.schema import DefinitionSource
+from snake_view.testing import FoxgloveClient
 from visualization_msgs.msg import MarkerArray
 from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect

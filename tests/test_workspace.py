@@ -43,6 +43,7 @@ ROSDEP_OF_IMPORT = {
     "pytest": "python3-pytest",
     "hypothesis": "python3-hypothesis",
     "rosbags": "python3-rosbags",
+    "websockets": "python3-websockets",
 }
 # A package's testing.py holds fixtures for test/ folders: its imports are test dependencies.
 TEST_HELPERS = "testing.py"

@@ -1,11 +1,14 @@
-"""A client of the Foxglove WebSocket protocol, written from its specification, for tests.
+"""snake_view's test helper: a client of the Foxglove WebSocket protocol, written from its
+specification, for the live view's tests and benchmark (tests/test_view_node.py,
+benchmarks/view_peers.py). Its imports (websockets) are test dependencies.
 
 The Foxglove SDK has no Python client, and the protocol is what the Foxglove app speaks, so
 this one is written from the documented protocol (subprotocol foxglove.sdk.v1, the SDK's name
 for ws-protocol v1): JSON text frames serverInfo / advertise / unadvertise / status from the
 server, subscribe / unsubscribe from the client; binary frames 0x01 message data (u32
 subscription id, u64 log time, payload) and 0x02 time (u64), little endian. It shares no code
-with snake_view. A thread receives; the test thread reads the state under a lock.
+with the live view (live_view_node imports nothing of it), so it checks the server
+independently. A thread receives; the caller reads the state under a lock.
 """
 
 from __future__ import annotations
