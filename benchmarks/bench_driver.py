@@ -12,44 +12,34 @@ CPU time from /proc against the 10 ms cycle period.
 from __future__ import annotations
 
 import os
-import shutil
-import signal
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 from benchlib import cpu_seconds as _cpu_seconds
+from benchlib import probe_graph
 
 N = 8
 RUN_S = 3.0
 
 
-def _start_emulator(tmp: Path, baud: int) -> tuple[subprocess.Popen, str]:
-    exe = shutil.which("bus_emulator")
-    argv = [exe] if exe else [sys.executable, "-m", "snake_driver.emulator"]
+def _start_emulator(tmp: Path, baud: int):
+    """A bus_emulator process on a new pty; (the NodeProcess, the pty's link path)."""
+    from snake_common.processes import NodeProcess
+
     link = str(tmp / f"bus{baud}")
-    proc = subprocess.Popen(
-        [*argv, "--baud", str(baud), "--link", link],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    line = proc.stdout.readline()
-    if not line.startswith("/dev/"):
-        proc.kill()
-        raise RuntimeError(f"bus_emulator did not start: {line}{proc.stderr.read()}")
+    proc = NodeProcess("bus_emulator", ["--baud", str(baud), "--link", link], os.environ)
+    try:
+        proc.wait_for_output(r"/dev/pts/\d+", timeout=20)
+    except BaseException:
+        proc.stop()
+        raise
     return proc, link
 
 
-def _stop(proc: subprocess.Popen) -> None:
-    proc.send_signal(signal.SIGINT)
-    try:
-        proc.wait(10)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait()
+def _stop(proc) -> None:
+    proc.stop()
+    proc.assert_clean_exit()
 
 
 def bus_throughput(baud: int) -> list[dict]:
@@ -117,64 +107,37 @@ def bus_throughput(baud: int) -> list[dict]:
 
 def node_cpu() -> list[dict]:
     """The bus_driver node at 100 Hz: CPU seconds per cycle from /proc, cycles from /diagnostics."""
-    import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
-    from rclpy.executors import SingleThreadedExecutor
-    from snake_common.domains import claim_domain_id
+    from snake_common.graph import wait_until
 
-    env = dict(
-        os.environ, ROS_DOMAIN_ID=str(claim_domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST"
-    )
-    os.environ.update(env)
     rate_hz = 100.0
+    latest: dict = {}
+
+    def on_diag(msg):
+        for status in msg.status:
+            if status.name == "bus_driver: bus":
+                latest.update({kv.key: kv.value for kv in status.values}, _t=time.monotonic())
+
     with tempfile.TemporaryDirectory() as tmp:
         emulator, link = _start_emulator(Path(tmp), 1_000_000)
-        driver = subprocess.Popen(
-            [
-                shutil.which("bus_driver"),
-                "--ros-args",
-                "-p",
-                f"driver.port:={link}",
-                "-p",
-                "driver.autostart:=true",
-                "-p",
-                f"driver.cycle_rate_hz:={rate_hz}",
-            ],
-            env=env,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-        )
-        context = rclpy.Context()
-        rclpy.init(context=context)
-        node = rclpy.create_node("bench_driver_probe", context=context)
-        latest: dict = {}
-
-        def on_diag(msg):
-            for status in msg.status:
-                if status.name == "bus_driver: bus":
-                    latest.update({kv.key: kv.value for kv in status.values})
-                    latest["_t"] = time.monotonic()
-
-        node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
-        executor = SingleThreadedExecutor(context=context)
-        executor.add_node(node)
         try:
-            deadline = time.monotonic() + 30
-            while latest.get("active") != "True" and time.monotonic() < deadline:
-                executor.spin_once(timeout_sec=0.1)
-            if latest.get("active") != "True":
-                raise RuntimeError("bus_driver did not become active")
-            cycles0, cpu0 = int(latest["cycles"]), _cpu_seconds(driver.pid)
-            stamp0 = latest["_t"]
-            end = time.monotonic() + 4.0
-            while time.monotonic() < end or latest["_t"] == stamp0:
-                executor.spin_once(timeout_sec=0.1)
-            cycles, cpu = int(latest["cycles"]) - cycles0, _cpu_seconds(driver.pid) - cpu0
+            graph = probe_graph("bench_driver_probe")
+            try:
+                driver = graph.start("bus_driver", params={
+                    "driver.port": link, "driver.autostart": True, "driver.cycle_rate_hz": rate_hz,
+                })  # fmt: skip
+                graph.subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
+                wait_until(lambda: latest.get("active") == "True", 30, "bus_driver to be active")
+                first = dict(latest)  # one snapshot: the spin thread updates latest
+                cpu0 = _cpu_seconds(driver.pid)
+                time.sleep(4.0)  # the measurement window, not a synchronisation
+                wait_until(lambda: latest["_t"] != first["_t"], 10, "a later bus diagnostic")
+                last = dict(latest)
+                cpu = _cpu_seconds(driver.pid) - cpu0
+                cycles = int(last["cycles"]) - int(first["cycles"])
+            finally:
+                graph.finish()
         finally:
-            executor.shutdown()
-            node.destroy_node()
-            rclpy.shutdown(context=context)
-            _stop(driver)
             _stop(emulator)
     per_cycle = cpu / max(cycles, 1)
     return [

@@ -17,24 +17,12 @@ from pathlib import Path
 
 import numpy as np
 from benchlib import cpu_seconds as _cpu_seconds
+from benchlib import probe_graph
 from benchlib import row as _row
 
 WINDOW_S = 5.0
 # A fast robot (a cycle takes about a second) so a goal of several cycles fits the budget.
 FAST = {"robot.revolute_speed": 20.0, "robot.linear_speed": 0.5, "gait.min_phase_s": 0.1}
-
-
-def _graph():
-    from snake_common.graph import Graph
-
-    return Graph(node_name="bench_gait_probe")
-
-
-def _close(graph) -> None:
-    problems = graph.stop_all()
-    graph.shutdown()
-    if problems:
-        raise RuntimeError("\n".join(problems))
 
 
 # The conditions the stream runs in (issue 15): what else publishes joint_states, and
@@ -64,7 +52,7 @@ def stream(rate_hz: float, case: str = "alone") -> list[dict]:
     setup = CASES[case]
     cpu = setup.get("cpu")
     prefix = () if cpu is None else ("taskset", "-c", str(cpu))
-    graph = _graph()
+    graph = probe_graph("bench_gait_probe")
     arrivals: list[float] = []
     states: list[float] = []
     allowed = os.sched_getaffinity(0)
@@ -109,7 +97,7 @@ def stream(rate_hz: float, case: str = "alone") -> list[dict]:
     finally:
         if cpu is not None:
             _pin(allowed)
-        _close(graph)
+        graph.finish()
     gaps = np.diff(t)
     period = 1.0 / rate_hz
     rate = (len(t) - 1) / (t[-1] - t[0])
@@ -139,7 +127,7 @@ def goal_cpu(rate_hz: float = 500.0, cycles: int = 5) -> list[dict]:
 
     params = dict(FAST, **{"gait.rate_hz": rate_hz, "gait.closed_loop": False})
     plan = build_plan(resolve_gait(params))
-    graph = _graph()
+    graph = probe_graph("bench_gait_probe")
     try:
         proc = graph.start("gait_planner", params=params)
         client = graph.action_client(Locomote, "/snake/locomote")
@@ -155,7 +143,7 @@ def goal_cpu(rate_hz: float = 500.0, cycles: int = 5) -> list[dict]:
             raise RuntimeError(f"locomote failed: {result.result().result.message}")
         graph.destroy(client)
     finally:
-        _close(graph)
+        graph.finish()
     per_cycle, cycle_s = cpu / cycles, wall / cycles
     reference = f"cycle duration {cycle_s:.2f} s (planned {plan.cycle_duration:.2f} s)"
     return [
@@ -187,9 +175,5 @@ def core_cpu(rate_hz: float = 500.0, repeats: int = 20) -> list[dict]:
 
 
 def run() -> list[dict]:
-    from snake_common.domains import claim_domain_id
-
-    os.environ["ROS_DOMAIN_ID"] = str(claim_domain_id())
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     rows = [row for case in CASES for row in stream(100.0, case)]
     return rows + stream(500.0) + goal_cpu() + core_cpu()

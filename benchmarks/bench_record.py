@@ -14,16 +14,13 @@
 
 from __future__ import annotations
 
-import os
 import shutil
-import signal
-import subprocess
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
-from benchlib import paced_publish
+from benchlib import paced_publish, probe_graph
 from mcap.writer import CompressionType, Writer
 from snake_common.stamps import NS_PER_S, nanoseconds
 from snake_record.bag import read_messages
@@ -94,75 +91,35 @@ def bag_writer_rate(payload: bytes, count: int, tmp: Path, type_name: str) -> fl
     return count / elapsed
 
 
-class Graph:
-    """A publisher/subscriber node in this process and node processes on our own domain."""
+def _came_true(predicate, timeout: float) -> bool:
+    """Whether predicate came true within timeout (a trial that loses messages never does)."""
+    from snake_common.processes import ProcessError, wait_until
 
-    def __init__(self):
-        from snake_common.domains import claim_domain_id
-
-        os.environ["ROS_DOMAIN_ID"] = str(claim_domain_id())
-        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-        import rclpy
-        import rclpy.executors
-
-        self.rclpy = rclpy
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context)
-        self.node = rclpy.create_node("bench_record", context=self.context)
-        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.procs: list[subprocess.Popen] = []
-
-    def start(self, executable: str, params: dict) -> subprocess.Popen:
-        from snake_common.node_args import ros_arguments
-
-        argv = [shutil.which(executable), *ros_arguments(params)]
-        proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        self.procs.append(proc)
-        return proc
-
-    def spin_until(self, predicate, timeout: float) -> bool:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if predicate():
-                return True
-            self.executor.spin_once(timeout_sec=0.01)
-        return bool(predicate())
-
-    def close(self) -> None:
-        for proc in self.procs:
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-                try:
-                    proc.wait(15)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.rclpy.shutdown(context=self.context)
+    try:
+        wait_until(predicate, timeout)
+    except ProcessError:
+        return False
+    return True
 
 
-def call(graph: Graph, name: str) -> bool:
+def call(graph, name: str) -> None:
+    """A recorder Trigger service, which must succeed."""
     from std_srvs.srv import Trigger
 
-    client = graph.node.create_client(Trigger, name)
-    try:
-        if not client.wait_for_service(timeout_sec=10):
-            return False
-        future = client.call_async(Trigger.Request())
-        graph.spin_until(future.done, 10)
-        return bool(future.done() and future.result().success)
-    finally:
-        graph.node.destroy_client(client)
+    response = graph.call(name, Trigger)
+    if not response.success:
+        raise RuntimeError(f"{name} refused: {response.message}")
 
 
-def zero_loss_rate(graph: Graph, tmp: Path, msg, topic: str, rates: list[int]) -> float:
+def zero_loss_rate(graph, tmp: Path, msg, topic: str, rates: list[int]) -> float:
     """Highest tried rate at which the recorder's bag holds every published message."""
     from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.duration import Duration
     from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from snake_common.graph import wait_until
 
     out = tmp / topic.strip("/").replace("/", "_")
-    recorder = graph.start("recorder", {
+    recorder = graph.start("recorder", params={
         "recorder.output": str(out), "recorder.topics": [topic],
         "recorder.start_paused": True, "recorder.diagnostics_period_s": 0.1,
     })  # fmt: skip
@@ -174,11 +131,11 @@ def zero_loss_rate(graph: Graph, tmp: Path, msg, topic: str, rates: list[int]) -
                 values = {v.key: v.value for v in status.values}
                 written[0] = int(values.get("messages", 0))
 
-    status_sub = graph.node.create_subscription(DiagnosticArray, "/diagnostics", on_status, 10)
-    pub = graph.node.create_publisher(
+    status_sub = graph.subscription(DiagnosticArray, "/diagnostics", on_status, 10)
+    pub = graph.publisher(
         type(msg), topic, QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
     )
-    graph.spin_until(lambda: pub.get_subscription_count() >= 1, 30)
+    wait_until(lambda: pub.get_subscription_count() >= 1, 30, f"the recorder on {topic}")
     best = 0.0
     for k, rate in enumerate(rates):
         # One bag per trial: the first is opened paused, later ones by the start service.
@@ -186,8 +143,8 @@ def zero_loss_rate(graph: Graph, tmp: Path, msg, topic: str, rates: list[int]) -
         bag = out if k == 0 else out.with_name(f"{out.name}_{k + 1}")
         count = int(rate * TRIAL_S)
         achieved = paced_publish(pub, msg, rate, count)
-        pub.wait_for_all_acked(graph.rclpy.duration.Duration(seconds=10))
-        graph.spin_until(lambda c=count: written[0] >= c, 10)
+        pub.wait_for_all_acked(Duration(seconds=10))
+        _came_true(lambda c=count: written[0] >= c, 10)
         call(graph, "/snake/recorder/stop")
         recorded = sum(1 for _ in read_messages(bag))
         shutil.rmtree(bag, ignore_errors=True)  # up to a few hundred MB per trial
@@ -196,14 +153,12 @@ def zero_loss_rate(graph: Graph, tmp: Path, msg, topic: str, rates: list[int]) -
         best = achieved
         if achieved < 0.9 * rate:
             break  # this process cannot publish faster: the figure is a lower bound
-    graph.node.destroy_publisher(pub)
-    graph.node.destroy_subscription(status_sub)
-    recorder.send_signal(signal.SIGINT)
-    recorder.wait(15)
+    graph.destroy(pub, status_sub)
+    recorder.stop()  # judged with the others when the graph finishes
     return best
 
 
-def player_timing(graph: Graph, tmp: Path) -> tuple[float, float]:
+def player_timing(graph, tmp: Path) -> tuple[float, float]:
     """(median, 99th percentile) |arrival offset - scheduled offset| in seconds."""
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
@@ -219,13 +174,13 @@ def player_timing(graph: Graph, tmp: Path) -> tuple[float, float]:
         writer.write("/timing", js, i * period)
     writer.close()
     arrivals: list[int] = []
-    graph.node.create_subscription(
+    graph.subscription(
         JointState, "/timing", lambda _m, info: arrivals.append(info["received_timestamp"]),
         QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE), raw=True,
     )  # fmt: skip
-    proc = graph.start("player", {"player.bag": str(bag), "player.wait_for_subscribers": 1})
-    graph.spin_until(lambda: len(arrivals) >= count or proc.poll() is not None, 30)
-    graph.spin_until(lambda: len(arrivals) >= count, 5)
+    proc = graph.start("player", params={"player.bag": str(bag), "player.wait_for_subscribers": 1})
+    _came_true(lambda: len(arrivals) >= count or not proc.running(), 30)
+    _came_true(lambda: len(arrivals) >= count, 5)
     t = np.array(arrivals[:count], dtype=np.int64)
     # Offsets against the schedule, anchored at their median: the first sample may wait for
     # the reader's side of the DDS match, which is discovery, not the player's timing.
@@ -242,13 +197,12 @@ def paced_graph(tmp: Path) -> tuple[float, float, int, int]:
     of the experiment graph over PACE_WINDOW_S in steady state."""
     from rosgraph_msgs.msg import Clock
     from snake_analysis.runner import NAMESPACE, RECORDED, SIM_DEFAULTS, SIM_FAST, STEP_TOPICS
-    from snake_common.graph import Graph as Harness
     from snake_common.graph import wait_until
     from snake_record.bag_status import recorder_losses
     from snake_record.conversions import last_statuses
 
     bag = tmp / "paced"
-    graph = Harness(node_name="bench_pace_probe")
+    graph = probe_graph("bench_pace_probe")
     try:
         common = {"use_sim_time": True}
         graph.start("recorder", namespace=NAMESPACE, params={
@@ -263,10 +217,7 @@ def paced_graph(tmp: Path) -> tuple[float, float, int, int]:
         time.sleep(PACE_WINDOW_S)
         t1, w1 = clock[-1].clock, time.monotonic()
     finally:
-        problems = graph.stop_all()
-        graph.shutdown()
-        if problems:
-            raise RuntimeError("; ".join(problems))
+        graph.finish()
     start, end = nanoseconds(t0), nanoseconds(t1)
     sim = (end - start) / NS_PER_S
     total = in_window = 0
@@ -308,13 +259,13 @@ def run() -> list[dict]:
             {"benchmark": "record.core", "metric": "BagWriter 100 kB",
              "value": float(core_big), "unit": "msg/s", "reference": ref, "ratio": ratio["big"]},
         ]  # fmt: skip
-        graph = Graph()
+        graph = probe_graph("bench_record_probe")
         try:
             rec_small = zero_loss_rate(graph, tmp, joint_state(), "/bench/small", SMALL_RATES)
             rec_big = zero_loss_rate(graph, tmp, big_message(), "/bench/big", BIG_RATES)
             median, p99 = player_timing(graph, tmp)
         finally:
-            graph.close()
+            graph.finish()
         alone = node_rtf(with_planner=False)
         locked = node_rtf(with_planner=True)
         pace, intake, lost, recorded = paced_graph(tmp)

@@ -22,7 +22,7 @@ import math
 import time
 
 import numpy as np
-from benchlib import cpu_seconds
+from benchlib import cpu_seconds, probe_graph
 from benchlib import row as _row
 from snake_common.stamps import NS_PER_S, nanoseconds
 from snake_gait.params import resolve_gait
@@ -100,9 +100,9 @@ def node_run(with_planner: bool, statics: str = "coupled") -> tuple[float, float
     """(real-time factor, CPU seconds of the node processes per second of sim time)
     over the window; CPU time, unlike the factor, hardly depends on the machine's load."""
     from rosgraph_msgs.msg import Clock
-    from snake_common.graph import Graph, wait_until
+    from snake_common.graph import wait_until
 
-    graph = Graph(node_name="bench_sim_probe")
+    graph = probe_graph("bench_sim_probe")
     try:
         params = {
             "use_sim_time": True,
@@ -129,10 +129,7 @@ def node_run(with_planner: bool, statics: str = "coupled") -> tuple[float, float
         cpu = sum(cpu_seconds(p.pid) for p in procs) - c0
         return (t1 - t0) / (w1 - w0), cpu / max(t1 - t0, 1e-9)
     finally:
-        problems = graph.stop_all()
-        graph.shutdown()
-        if problems:
-            raise RuntimeError("; ".join(problems))
+        graph.finish()
 
 
 def run() -> list[dict]:

@@ -21,8 +21,8 @@ import time
 from pathlib import Path
 
 import numpy as np
-from bench_record import Graph, joint_state
-from benchlib import cpu_seconds, paced_publish, row
+from bench_record import joint_state
+from benchlib import cpu_seconds, paced_publish, probe_graph, row
 
 TOPIC = "/bench/joint_states"
 RATES = [500, 1000, 2000, 4000, 8000]
@@ -60,14 +60,16 @@ class Peer:
             self.proc.wait()
 
 
-def trial(graph: Graph, pub, peer: Peer, rate: int, cpu_pid: int) -> tuple[bool, float, float]:
+def trial(graph, pub, peer: Peer, rate: int, cpu_pid: int) -> tuple[bool, float, float]:
     """(all arrived, achieved rate, CPU seconds of cpu_pid per message) for one rate."""
+    from rclpy.duration import Duration
+
     msg = joint_state()
     count = int(rate * TRIAL_S)
     before_count = peer.count()
     before_cpu = cpu_seconds(cpu_pid)
     achieved = paced_publish(pub, msg, rate, count)
-    pub.wait_for_all_acked(graph.rclpy.duration.Duration(seconds=10))
+    pub.wait_for_all_acked(Duration(seconds=10))
     deadline = time.monotonic() + 10
     got = peer.count() - before_count
     last_change, last = time.monotonic(), got
@@ -80,9 +82,13 @@ def trial(graph: Graph, pub, peer: Peer, rate: int, cpu_pid: int) -> tuple[bool,
     return got >= count, achieved, cpu / max(got, 1)
 
 
-def sweep(graph: Graph, pub, peer: Peer, cpu_pid: int, subscribers: int):
+def sweep(graph, pub, peer: Peer, cpu_pid: int, subscribers: int):
     """(highest lossless rate, CPU s/msg per lossless rate, what ended the sweep) over RATES."""
-    graph.spin_until(lambda: pub.get_subscription_count() >= subscribers, 30)
+    from snake_common.processes import wait_until
+
+    wait_until(
+        lambda: pub.get_subscription_count() >= subscribers, 30, f"{subscribers} receiver(s)"
+    )
     best, cpu = 0.0, {}
     for rate in RATES:
         ok, achieved, per_msg = trial(graph, pub, peer, rate, cpu_pid)
@@ -98,16 +104,17 @@ def sweep(graph: Graph, pub, peer: Peer, cpu_pid: int, subscribers: int):
 def run() -> list[dict]:
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
+    from snake_common.processes import wait_until
 
-    graph = Graph()
+    graph = probe_graph("bench_view_probe")
     bare_rates, view_rates, cpu_ratios = [], [], []
     stops: dict[str, list[str]] = {"bare": [], "client": []}
     try:
-        pub = graph.node.create_publisher(
+        pub = graph.publisher(
             JointState, TOPIC, QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         )
         port = free_port()
-        view = graph.start("live_view", {
+        view = graph.start("live_view", params={
             "live_view.port": port, "live_view.topics": [TOPIC],
             "live_view.discovery_interval_s": 0.1,
         })  # fmt: skip
@@ -126,14 +133,14 @@ def run() -> list[dict]:
                 finally:
                     peer.close()
                 # the next receiver alone: the bare one gone, the view's lazy subscription too
-                graph.spin_until(lambda: pub.get_subscription_count() == 0, 10)
+                wait_until(lambda: pub.get_subscription_count() == 0, 10, "no receiver left")
                 (bare_rates if kind == "bare" else view_rates).append((rate, cpu))
             (bare_rate, bare_cpu), (view_rate, view_cpu) = bare_rates[-1], view_rates[-1]
             common = [r for r in RATES if r in bare_cpu and r in view_cpu]
             if common:
                 cpu_ratios.append((view_cpu[max(common)], bare_cpu[max(common)]))
     finally:
-        graph.close()
+        graph.finish()
     bare_rate = float(np.median([r for r, _ in bare_rates]))
     view_rate = float(np.median([r for r, _ in view_rates]))
     rates = ",".join(map(str, RATES))
@@ -164,7 +171,5 @@ def free_port() -> int:
 
 
 if __name__ == "__main__":
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
     for r in run():
         print(r)

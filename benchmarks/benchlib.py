@@ -1,4 +1,4 @@
-"""What every benchmark module shares: the row format and process CPU time."""
+"""What every benchmark module shares: the row format, process CPU time, the probe graph."""
 
 from __future__ import annotations
 
@@ -35,3 +35,13 @@ def paced_publish(pub, msg, rate: float, count: int) -> float:
             pass
         pub.publish(msg)
     return count / (time.perf_counter() - started)
+
+
+def probe_graph(node_name: str):
+    """A snake_common.graph.Graph (node processes and a probe node, as in the tests) on a
+    ROS domain of this process's own, localhost only; end it with graph.finish()."""
+    from snake_common.domains import use_own_domain
+    from snake_common.graph import Graph
+
+    use_own_domain()
+    return Graph(node_name=node_name)

@@ -22,9 +22,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchlib import cpu_seconds
+from benchlib import cpu_seconds, probe_graph
 from rosgraph_msgs.msg import Clock
-from snake_common.graph import Graph, wait_until
+from snake_common.graph import wait_until
 
 NODES = ("kinematic_sim", "gait_planner")
 WRAPPER = Path(__file__).resolve().parent / "profiled.py"
@@ -37,7 +37,7 @@ def _seconds(msg: Clock) -> float:
 def profile(statics: str, window: float, out: Path) -> tuple[float, float, dict]:
     """Run the pair for `window` wall seconds; return the window's sim and wall seconds
     and each process's CPU seconds (all threads) in it."""
-    graph = Graph(node_name="profile_lockstep_probe")
+    graph = probe_graph("profile_lockstep_probe")
     cpu = {}
     try:
         procs = {}
@@ -67,10 +67,7 @@ def profile(statics: str, window: float, out: Path) -> tuple[float, float, dict]
         t1, w1 = _seconds(clock[-1]), time.monotonic()
         cpu = {n: cpu_seconds(p.pid) - c0[n] for n, p in procs.items()}
     finally:
-        problems = graph.stop_all()
-        graph.shutdown()
-        if problems:
-            raise RuntimeError("; ".join(problems))
+        graph.finish()
     return t1 - t0, w1 - w0, cpu
 
 

@@ -105,10 +105,6 @@ def test_nobody_calls_the_apis_spunnode_wraps():
     exempt = {
         root / "snake_common/snake_common/spin_thread.py",
         here / "test_common_spin_thread.py",
-        # bench_record.Graph (bench_view's too) spins its node in the calling thread
-        # only (spin_until): nothing waits on it concurrently, so nothing to race.
-        root / "benchmarks/bench_record.py",
-        root / "benchmarks/bench_view.py",
     }
     offenders = [
         f"{path.relative_to(root)}:{n}"
