@@ -8,6 +8,7 @@ Each prints "ready" once it listens, then answers every line on stdin with its c
 
 from __future__ import annotations
 
+import contextlib
 import sys
 import threading
 
@@ -16,7 +17,7 @@ DEPTH = 1000  # live_view.queue_depth's default: both ends get the same subscrip
 
 def bare(topic: str) -> None:
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
@@ -33,8 +34,10 @@ def bare(topic: str) -> None:
     executor.add_node(node)
     threading.Thread(target=answer, args=(lambda: count[0],), daemon=True).start()
     print("ready", flush=True)
-    while rclpy.ok():
-        executor.spin_once(timeout_sec=0.1)
+    # bench_view's SIGINT: rclpy's handler shuts the context down under spin_once.
+    with contextlib.suppress(ExternalShutdownException):
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
 
 
 def client(url: str, topic: str) -> None:
