@@ -8,8 +8,8 @@ Ctrl-C reaches the runner's try/finally, not rclpy's shutdown.
 
 from __future__ import annotations
 
+import contextlib
 import threading
-import time
 from collections.abc import Callable, Iterable
 
 from action_msgs.msg import GoalStatus
@@ -17,7 +17,7 @@ from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from snake_common.processes import ProcessError
+from snake_common.processes import ProcessError, wait_until
 from snake_common.spin_thread import SpunNode
 from snake_common.stamps import seconds
 from std_srvs.srv import Trigger
@@ -37,6 +37,24 @@ class GoalFailed(ProcessError):
 
 class _Stopped(Exception):
     """stop_when said the experiment has what it needs."""
+
+
+def _until(done, timeout, what, abort=None, check=None, stop_when=None) -> None:
+    """Poll done(): Aborted once abort is set, whatever check() raises (a node died),
+    _Stopped once stop_when() says so, ProcessError after timeout seconds."""
+
+    def finished() -> bool:
+        if done():
+            return True
+        if abort is not None and abort.is_set():
+            raise Aborted(what)
+        if check is not None:
+            check()
+        if stop_when is not None and stop_when():
+            raise _Stopped(what)
+        return False
+
+    wait_until(finished, timeout, what, interval=0.02)
 
 
 class ExperimentClient:
@@ -122,9 +140,8 @@ class ExperimentClient:
             )
         except BaseException as exc:
             self.spun.cancel_goal(handle)
-            deadline = time.monotonic() + 5.0
-            while not result_future.done() and time.monotonic() < deadline:
-                time.sleep(0.02)
+            with contextlib.suppress(ProcessError):  # the goal's end is gait_planner's to report
+                wait_until(result_future.done, 5.0, "the cancelled goal's result", interval=0.02)
             if isinstance(exc, _Stopped):
                 return None
             raise
@@ -143,17 +160,8 @@ class ExperimentClient:
 
     def _wait(self, future, timeout, what, abort: threading.Event | None = None, check=None,
               stop_when=None):  # fmt: skip
-        deadline = time.monotonic() + timeout
-        while not future.done():
-            if abort is not None and abort.is_set():
-                raise Aborted(what)
-            if check is not None:
-                check()
-            if stop_when is not None and stop_when():
-                raise _Stopped(what)
-            if time.monotonic() > deadline:
-                raise ProcessError(f"timed out after {timeout:.0f} s waiting for {what}")
-            time.sleep(0.02)
+        """future's result once it is done (see _until for the ways out)."""
+        _until(future.done, timeout, what, abort, check, stop_when)
         return future.result()
 
     def command_publisher(self):
@@ -204,15 +212,7 @@ class ExperimentClient:
 
         sub = self.spun.subscription(Clock, "/clock", on_clock, qos_profile_sensor_data)
         try:
-            deadline = time.monotonic() + timeout
-            while not done.is_set():
-                if abort.is_set():
-                    raise Aborted("the friction profile")
-                if check is not None:
-                    check()
-                if time.monotonic() > deadline:
-                    raise ProcessError(f"timed out after {timeout:.0f} s driving {joint}")
-                time.sleep(0.02)
+            _until(done.is_set, timeout, f"the friction profile of {joint}", abort, check)
         finally:
             # Without a joint_commands publisher the fast-mode sim steps freely again,
             # instead of waiting sim.lock_timeout per step for commands that stopped.
