@@ -45,6 +45,7 @@ STEP_TOPICS = ("joint_states", "module_states", "head_range", "body_state", "/cl
 SIM_FAST = {"sim.mode": "fast"}
 SIM_DEFAULTS = {"sim.consumers": 1}  # a --param may name more (a test's own probe)
 STARTUP_TIMEOUT_S = 60.0
+POLL_S = 0.02  # how often the runner's waits look (its client's state, the nodes' exits)
 
 
 @dataclass
@@ -250,6 +251,7 @@ class Graph:
             STARTUP_TIMEOUT_S,
             "the recorder to subscribe to " + ", ".join(REQUIRED),
             processes=self.procs.values(),
+            interval=POLL_S,
         )
 
     def _reset(self, spec: RunSpec, bag: Path) -> None:
@@ -330,7 +332,7 @@ def _settle(client, procs, sim_seconds: float = 0.3, timeout: float = 10.0) -> N
         return g is not None and seconds(g.header.stamp) >= start + sim_seconds
 
     try:
-        wait_until(later, timeout, "sim time to advance after the gait", processes=procs)
+        wait_until(later, timeout, "sim time to advance after the gait", POLL_S, procs)
     except ProcessError:
         time.sleep(0.2)  # a gait_planner that stops publishing when idle: give DDS a moment
 
@@ -346,8 +348,7 @@ def _quiet(client, procs, quiet_s: float = 0.25, timeout: float = 10.0) -> None:
             heard[:] = [now, time.monotonic()]
         return time.monotonic() - heard[1] >= quiet_s
 
-    wait_until(ceased, timeout, "joint_commands to cease after the sim was held",
-               processes=procs)  # fmt: skip
+    wait_until(ceased, timeout, "joint_commands to cease after the sim was held", POLL_S, procs)
 
 
 # Settings every experiment starts the graph with (the user's --param overrides).
