@@ -1,11 +1,14 @@
-"""A client of the Foxglove WebSocket protocol, written from its specification, for tests.
+"""snake_view's test helper: a client of the Foxglove WebSocket protocol, written from its
+specification, for the live view's tests and benchmark (tests/test_view_node.py,
+benchmarks/view_peers.py). Its imports (websockets) are test dependencies.
 
 The Foxglove SDK has no Python client, and the protocol is what the Foxglove app speaks, so
 this one is written from the documented protocol (subprotocol foxglove.sdk.v1, the SDK's name
 for ws-protocol v1): JSON text frames serverInfo / advertise / unadvertise / status from the
 server, subscribe / unsubscribe from the client; binary frames 0x01 message data (u32
 subscription id, u64 log time, payload) and 0x02 time (u64), little endian. It shares no code
-with snake_view. A thread receives; the test thread reads the state under a lock.
+with the live view (live_view_node imports nothing of it), so it checks the server
+independently. A thread receives; the caller reads the state under a lock.
 """
 
 from __future__ import annotations
@@ -24,12 +27,16 @@ MESSAGE_DATA, TIME = 0x01, 0x02
 
 @dataclass
 class Received:
+    """One message data frame: its log time (ns) and payload."""
+
     log_time: int
     payload: bytes
 
 
 @dataclass
 class ClientState:
+    """What the client has heard from the server so far."""
+
     server_info: dict | None = None
     sessions: list[str] = field(default_factory=list)  # sessionId of every serverInfo
     channels: dict[str, dict] = field(default_factory=dict)  # topic -> advertised channel
@@ -59,11 +66,13 @@ class FoxgloveClient:
         self.close()
 
     def close(self) -> None:
+        """Close the connection and wait for the reader thread."""
         self.ws.close()
         self._thread.join(5)
 
     # -- requests ----------------------------------------------------------------------------
     def subscribe(self, *topics: str) -> None:
+        """Subscribe to advertised topics (their channels must be known)."""
         subscriptions = []
         with self.lock:
             for topic in topics:
@@ -82,22 +91,27 @@ class FoxgloveClient:
         self.send({"op": "subscribe", "subscriptions": [{"id": sub_id, "channelId": channel_id}]})
 
     def send(self, message: dict | str | bytes) -> None:
+        """Send one frame: a dict as JSON text, str or bytes as they are."""
         self.ws.send(json.dumps(message) if isinstance(message, dict) else message)
 
     # -- reading -----------------------------------------------------------------------------
     def snapshot(self, topic: str) -> list[Received]:
+        """The messages received on topic so far, in order."""
         with self.lock:
             return list(self.state.messages.get(topic, []))
 
     def count(self, topic: str) -> int:
+        """How many messages topic has received."""
         with self.lock:
             return len(self.state.messages.get(topic, []))
 
     def has_channel(self, topic: str) -> bool:
+        """Whether the server has advertised topic."""
         with self.lock:
             return topic in self.state.channels
 
     def channel(self, topic: str) -> dict:
+        """The server's advertisement of topic's channel."""
         with self.lock:
             return dict(self.state.channels[topic])
 
