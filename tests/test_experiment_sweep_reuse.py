@@ -9,11 +9,15 @@ straight at sim.start_x, the gait holding straight, and the sim's time held
 from the reset until the goal is accepted (sim.hold_until_release), as a fresh
 graph's goal is accepted at time 0. On the 30 deg slope the straight robot
 slides from its first step, so a step more or less before the goal would show.
-What differs is the absolute sim time (the reused clock goes on across resets),
-so the gait's and the sim's times since the goal round differently: the results
-must agree to TOL_M, one hundredth of the measurement's resolution (the paper's
-1/6 mm), the verdicts and slip counts exactly, and each bag's first pose must
-be the fresh bag's, bit for bit.
+What differs is the absolute sim time (the reused clock goes on across resets).
+The gait runs a goal on the time since it began, counted in integer nanoseconds
+(snake_gait.stream), so its commands are the fresh graph's bit for bit; before,
+float seconds of the absolute time rounded differently (4e-15 rad), and the
+contact model grew that to 2 micrometres on the level circular pipe, past this
+test's tolerance. What is left (1e-9 m and less, seen) stays well inside TOL_M:
+the results must agree to TOL_M, one hundredth of the measurement's resolution
+(the paper's 1/6 mm), the verdicts and slip counts exactly, and each bag's
+first pose must be the fresh bag's, bit for bit.
 """
 
 import json

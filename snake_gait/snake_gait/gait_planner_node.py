@@ -211,8 +211,8 @@ class GaitPlannerNode(Node):
         return Sequencing.from_params(self._values)
 
     # stream -----------------------------------------------------------------------
-    def _now(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
+    def _now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
 
     def _on_joint_states(self, msg: JointState) -> None:
         self._stream.on_measured(conversions.measured_positions(msg, self._plan.joint_names))
@@ -239,7 +239,7 @@ class GaitPlannerNode(Node):
         """One command of the stream, at the node clock's now or at sim time `at`."""
         at = self.get_clock().now() if at is None else at
         stamp = at.to_msg()
-        tick = self._stream.tick(at.nanoseconds * 1e-9)
+        tick = self._stream.tick(at.nanoseconds)
         if tick.cycle_one_started:
             self._odometry_now().start()
         if tick.changed:
@@ -298,11 +298,12 @@ class GaitPlannerNode(Node):
                 plan,
                 goal.cycles,
                 self._stream.hold,
-                self._now(),
+                0.0,  # the stream runs it on the time since now (CommandStream.run_time)
                 self._sequencing(),
                 plan_for_next_cycle=lambda: self._build(self._values, pattern, self._durations),
             ),
             pattern,
+            self._now_ns(),
         )
         self._odometry_now().start()  # again when cycle 1 begins: the approach is no travel
         self.get_logger().info(f"locomote: {goal.cycles} cycle(s) of {pattern}")
@@ -365,7 +366,7 @@ class GaitPlannerNode(Node):
         return CancelResponse.ACCEPT
 
     def _on_stop(self, _request, response: Trigger.Response) -> Trigger.Response:
-        stopped, response.message = self._stream.stop(self._now())
+        stopped, response.message = self._stream.stop(self._now_ns())
         if stopped:
             self._notify()
         response.success = True

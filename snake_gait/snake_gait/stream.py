@@ -1,11 +1,17 @@
 """The gait_planner's command stream: what to command at each tick, and when gait_state is due.
 
 A pure object, no rclpy and no clock (as snake_gait.sequencer): the node passes
-the time `now` and what it receives, and publishes what the stream returns.
+its clock's time in integer nanoseconds and what it receives, and publishes what
+the stream returns.
 
 - Idle, the stream holds a pose. Before the first goal it follows the measured
   joints (the robot stays where it is); a goal, the stop service or a reset
   latches the hold, after which measured joints no longer move it.
+- A goal runs a Sequencer on the time since the goal began, counted in integer
+  nanoseconds before it becomes seconds: a goal's commands do not depend on when
+  it starts. (In float seconds of the absolute clock they did, by rounding: a
+  reused experiment graph's goal at sim time 31 s and a fresh graph's at 0 gave
+  commands 4e-15 rad apart, which the contact model grew to micrometres.)
 - A goal runs a Sequencer; when it ends, its last commanded pose is the hold.
 - Every command is clipped to the joint limits of the plan it comes from: a last
   guard, never a setpoint outside them.
@@ -26,6 +32,7 @@ from snake_gait.plan import PATTERNS, GaitPlan
 from snake_gait.sequencer import ABORTED, RUNNING, Sequencer
 
 STATE_RATE_HZ = 50.0
+NS_PER_S = 1_000_000_000
 PHASE_IDLE = 0  # snake_msgs/GaitState PHASE_IDLE: the phase reported while no goal runs
 
 
@@ -93,6 +100,7 @@ class CommandStream:
         self.plan: GaitPlan | None = None  # the stream's plan while idle (replan sets it)
         self.run: Sequencer | None = None
         self.run_pattern = ""  # the running goal's pattern (what a change is checked against)
+        self.run_start_ns = 0  # the node clock's time the running goal began at
         self.measured: np.ndarray | None = None
         self.hold = np.zeros(0)
         self.latched = False  # the hold no longer follows the measured joints
@@ -118,18 +126,24 @@ class CommandStream:
         if not self.latched and self.run is None and np.all(np.isfinite(q)):
             self.hold = np.clip(q, self.plan.lower, self.plan.upper)
 
-    def begin(self, run: Sequencer, pattern: str) -> Sequencer:
-        """A goal starts running `run` (started from self.hold); returns it."""
-        self.run, self.run_pattern = run, pattern
+    def begin(self, run: Sequencer, pattern: str, now_ns: int) -> Sequencer:
+        """A goal starts running `run` at the node clock's now_ns; returns it. `run` starts
+        from self.hold at time 0: it runs on the time since now_ns (run_time)."""
+        self.run, self.run_pattern, self.run_start_ns = run, pattern, int(now_ns)
         self.latched = True
         return run
 
-    def tick(self, now: float) -> Tick:
-        """The command at time `now`: the running goal's step, or the hold."""
+    def run_time(self, now_ns: int) -> float:
+        """Seconds since the running goal began, from integer nanoseconds."""
+        return (int(now_ns) - self.run_start_ns) / NS_PER_S
+
+    def tick(self, now_ns: int) -> Tick:
+        """The command at the node clock's now_ns: the running goal's step, or the hold."""
         run, step = self.run, None
         cycle_one = changed = False
+        now = int(now_ns) / NS_PER_S
         if run is not None:
-            step = run.step(now, self.measured)
+            step = run.step(self.run_time(now_ns), self.measured)
             cycle_one = (1, 1) in step.started
             changed = bool(step.started) or run.status != RUNNING
             if run.status != RUNNING:
@@ -150,14 +164,14 @@ class CommandStream:
         state = fields if self.throttle.due(key, now) else None
         return Tick(q, qd, plan, state, cycle_one, changed)
 
-    def stop(self, now: float) -> tuple[bool, str]:
+    def stop(self, now_ns: int) -> tuple[bool, str]:
         """The stop service: abort a running goal where it is now, hold, latch.
 
         Returns whether a goal was stopped (its client is due a report) and the answer."""
         stopped = self.running
         if stopped:
             self.run.cancel("stopped by the stop service", status=ABORTED)
-            self.run.step(now, self.measured)
+            self.run.step(self.run_time(now_ns), self.measured)
             self.hold = self.run.hold.copy()
             message = "stopped; holding the last commanded pose"
         else:

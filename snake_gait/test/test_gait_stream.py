@@ -31,13 +31,33 @@ def inside(plan=PLAN) -> np.ndarray:
     return (plan.lower + plan.upper) / 2.0
 
 
+def ns(t: float) -> int:
+    """Seconds as the node clock's integer nanoseconds."""
+    return round(t * 1e9)
+
+
 def start(s: CommandStream, now: float, cycles: int = 1) -> Sequencer:
-    return s.begin(Sequencer(PLAN, cycles, s.hold, now, OPEN), PLAN.pattern)
+    return s.begin(Sequencer(PLAN, cycles, s.hold, 0.0, OPEN), PLAN.pattern, ns(now))
+
+
+def commands(begin_ns: int, ticks: int, period_ns: int = 10_000_000) -> np.ndarray:
+    """A goal's first commands when it begins at begin_ns on the node clock."""
+    s = stream()
+    s.begin(Sequencer(PLAN, 1, s.hold, 0.0, OPEN), PLAN.pattern, begin_ns)
+    return np.array([s.tick(begin_ns + k * period_ns).q for k in range(ticks)])
+
+
+@given(st.integers(1, 10**13))
+def test_a_goal_commands_the_same_whenever_it_begins(begin_ns):
+    """The run's time is counted from its start in integers: a goal begun at any clock
+    time commands bit for bit what one begun at 0 does (in float seconds of the absolute
+    clock, a reused graph's goal at 31 s differed by 4e-15 rad from a fresh one's)."""
+    np.testing.assert_array_equal(commands(begin_ns, 300), commands(0, 300))
 
 
 def test_starts_straight_and_idle():
     s = stream()
-    tick = s.tick(0.0)
+    tick = s.tick(ns(0.0))
     straight = np.clip(np.zeros(len(PLAN.joint_names)), PLAN.lower, PLAN.upper)
     np.testing.assert_array_equal(tick.q, straight)
     np.testing.assert_array_equal(tick.qd, 0.0)
@@ -50,15 +70,15 @@ def test_before_the_first_goal_the_hold_follows_fully_measured_joints_within_lim
     s = stream()
     q = inside()
     s.on_measured(q)
-    np.testing.assert_array_equal(s.tick(0.0).q, q)
+    np.testing.assert_array_equal(s.tick(ns(0.0)).q, q)
     # a joint not measured: the hold stays where it was
     partial = q + 0.01
     partial[0] = math.nan
     s.on_measured(partial)
-    np.testing.assert_array_equal(s.tick(0.1).q, q)
+    np.testing.assert_array_equal(s.tick(ns(0.1)).q, q)
     # beyond the limits: held at them
     s.on_measured(PLAN.upper + 1.0)
-    np.testing.assert_array_equal(s.tick(0.2).q, PLAN.upper)
+    np.testing.assert_array_equal(s.tick(ns(0.2)).q, PLAN.upper)
 
 
 def test_a_goal_latches_the_hold_and_its_end_hands_its_last_pose_back():
@@ -69,7 +89,7 @@ def test_a_goal_latches_the_hold_and_its_end_hands_its_last_pose_back():
     end = PLAN.transition(PLAN.start).duration + PLAN.cycle_duration
     t, cycle_one, changes = 0.0, 0, 0
     while s.run is not None:
-        tick = s.tick(t)
+        tick = s.tick(ns(t))
         cycle_one += tick.cycle_one_started
         changes += tick.changed
         t += 0.01
@@ -80,18 +100,18 @@ def test_a_goal_latches_the_hold_and_its_end_hands_its_last_pose_back():
     np.testing.assert_array_equal(s.hold, run.hold)
     # latched: measured joints elsewhere no longer move the hold
     s.on_measured(inside())
-    np.testing.assert_array_equal(s.tick(t).q, np.clip(run.hold, PLAN.lower, PLAN.upper))
+    np.testing.assert_array_equal(s.tick(ns(t)).q, np.clip(run.hold, PLAN.lower, PLAN.upper))
 
 
 def test_stop_aborts_the_goal_where_it_is_and_holds_that_pose():
     s = stream()
     run = start(s, 0.0)
-    commanded = s.tick(0.5).q
-    stopped, message = s.stop(0.5)
+    commanded = s.tick(ns(0.5)).q
+    stopped, message = s.stop(ns(0.5))
     assert stopped and message == "stopped; holding the last commanded pose"
     assert run.status == ABORTED and run.message == "stopped by the stop service"
     np.testing.assert_array_equal(s.hold, commanded)
-    tick = s.tick(0.6)
+    tick = s.tick(ns(0.6))
     assert tick.changed and s.run is None
     np.testing.assert_array_equal(tick.q, commanded)
     np.testing.assert_array_equal(tick.qd, 0.0)
@@ -99,7 +119,7 @@ def test_stop_aborts_the_goal_where_it_is_and_holds_that_pose():
 
 def test_stop_while_idle_latches_the_hold():
     s = stream()
-    assert s.stop(0.0) == (False, "idle; holding the current pose")
+    assert s.stop(ns(0.0)) == (False, "idle; holding the current pose")
     s.on_measured(inside())
     np.testing.assert_array_equal(s.hold, np.clip(0.0, PLAN.lower, PLAN.upper))
 
@@ -107,7 +127,7 @@ def test_stop_while_idle_latches_the_hold():
 def test_reset_is_refused_during_a_goal_and_changes_nothing():
     s = stream()
     run = start(s, 0.0)
-    s.tick(0.5)
+    s.tick(ns(0.5))
     hold = s.hold.copy()
     assert s.reset() == (False, "a goal is running: cancel it or call stop first")
     assert s.run is run and s.running
@@ -117,13 +137,13 @@ def test_reset_is_refused_during_a_goal_and_changes_nothing():
 def test_reset_holds_straight_latched_and_sends_the_state_at_once():
     s = stream()
     s.on_measured(inside())
-    s.tick(1.0)
+    s.tick(ns(1.0))
     assert s.reset() == (True, f"reset: holding straight, {PLAN.pattern} planned")
     straight = np.clip(np.zeros(len(PLAN.joint_names)), PLAN.lower, PLAN.upper)
     np.testing.assert_array_equal(s.hold, straight)
     assert s.measured is None and s.latched
     s.on_measured(inside())  # the last run's pose, still reported: not followed
-    tick = s.tick(1.0 + PERIOD / 2)  # within the period, same key: due after a reset
+    tick = s.tick(ns(1.0 + PERIOD / 2))  # within the period, same key: due after a reset
     assert tick.state is not None
     np.testing.assert_array_equal(tick.q, straight)
 
