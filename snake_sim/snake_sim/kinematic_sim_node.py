@@ -47,7 +47,7 @@ from snake_sim import conversions
 from snake_sim.blas import limit_threads
 from snake_sim.errors import CommandError, ConfigError
 from snake_sim.model import SimConfig, SnakeSim
-from snake_sim.model_status import model_status, real_time_factor
+from snake_sim.model_status import model_report
 from snake_sim.run_hold import Idle, RunHold
 from snake_sim.settings import SIM, Mode
 from snake_sim.solver_health import SolverHealth
@@ -339,29 +339,10 @@ class KinematicSim(Node):
             self.pub_diag.publish(self._diagnostics(stamp, snap))
 
     def _diagnostics(self, stamp, snap):
-        rejected = sum(self.rejected.values())
-        level, message = model_status(
-            snap.runaway, self.solver.failed_steps, rejected, self.holding
-        )
-        wall = time.monotonic() - self.wall_start
-        values = {
-            "mode": self.mode.value,
-            "sim_time": f"{self.clock_time:.3f}",
-            "steps": self.steps,
-            "real_time_factor": real_time_factor(self.clock_time - self.clock_start, wall),
-            "rejected_commands": rejected,
-            "lock_timeouts": self.lock.counts[Event.LOCK_TIMEOUT],
-            "consumer_timeouts": self.lock.counts[Event.CONSUMER_TIMEOUT],
-            "first_command_timeouts": self.lock.counts[Event.FIRST_COMMAND_TIMEOUT],
-            **{f"rejected_{kind}": count for kind, count in sorted(self.rejected.items())},
-            "overloaded_actuators": int(snap.overload.sum()),
-            "wall_contacts": int(snap.wall_contact.sum()),
-            "head_x": f"{snap.head_x:.4f}",
-            "supply_voltage": self.model.config.limits.voltage,
-            "pipe": f"{self.model.config.pipe.shape} d={self.model.config.pipe.diameter}",
-            "friction_model": self.model.config.friction.model,
-            **self.solver.values(),
-        }
+        level, message, values = model_report(
+            self.mode, self.lock, self.rejected, snap, self.model.config, self.solver,
+            self.holding, self.clock_time - self.clock_start, time.monotonic() - self.wall_start,
+        )  # fmt: skip
         return conversions.diagnostics_msg(stamp, f"{NAME}: model", level, message, values)
 
 

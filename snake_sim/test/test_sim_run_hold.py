@@ -1,11 +1,16 @@
-"""The run hold: when sim time stands still between runs, and what the services answer."""
+"""The run hold: when sim time stands still between runs, what the services answer, and the
+model status the node reports."""
 
 from __future__ import annotations
 
 import pytest
 from snake_common.health import Level
-from snake_sim.model_status import model_status, real_time_factor
+from snake_sim.model import SimConfig, SnakeSim
+from snake_sim.model_status import model_report, model_status, real_time_factor
 from snake_sim.run_hold import Idle, RunHold
+from snake_sim.settings import Mode
+from snake_sim.solver_health import SolverHealth
+from snake_sim.step_lock import Event, LockSettings, StepLock
 
 REPEAT = 0.05  # s of wall time between repeats of a held state
 
@@ -77,3 +82,31 @@ def test_model_status_names_the_worst_reason(runaway, failed, rejected, stale, e
 def test_real_time_factor():
     assert real_time_factor(3.0, 2.0) == "1.500"
     assert real_time_factor(3.0, 0.0) == "0"
+
+
+def test_model_report_carries_the_counts_the_node_keeps():
+    sim = SnakeSim(SimConfig.from_params({}))
+    snap = sim.step(0.01)
+    lock = StepLock(LockSettings(dt=0.01, command_period=0.01, lock_timeout=1.0,
+                                 first_command_timeout=1.0, consumer_timeout=1.0), now=0.0)  # fmt: skip
+    lock.advance()
+    lock.counts[Event.LOCK_TIMEOUT] = 2
+    solver = SolverHealth()
+    solver.record(snap.solver.status, snap.solver.iterations)
+    level, message, values = model_report(
+        Mode.FAST, lock, {"nan": 1, "unknown_joint": 2}, snap, sim.config, solver,
+        stale=False, sim_elapsed=0.01, wall_elapsed=0.02,
+    )  # fmt: skip
+    assert (level, message) == (Level.WARN, "joint commands rejected")
+    cfg = sim.config
+    assert values["mode"] == "fast" and values["steps"] == 1 and values["sim_time"] == "0.010"
+    assert values["real_time_factor"] == "0.500"
+    assert values["rejected_commands"] == 3
+    assert values["rejected_nan"] == 1 and values["rejected_unknown_joint"] == 2
+    assert values["lock_timeouts"] == 2 and values["consumer_timeouts"] == 0
+    assert values["pipe"] == f"{cfg.pipe.shape} d={cfg.pipe.diameter}"
+    assert values["supply_voltage"] == cfg.limits.voltage
+    assert values["wall_contacts"] == int(snap.wall_contact.sum())
+    assert values["solver_steps"] == 1
+    assert model_report(Mode.FAST, lock, {}, snap, cfg, SolverHealth(), False, 0.0, 0.0)[:2] == (
+        Level.OK, "running")  # fmt: skip
