@@ -58,6 +58,7 @@ NAMESPACE = "/snake"
 SPECS = SHARED + SIM
 MARKER_PERIOD = 0.1  # s of sim time
 DIAGNOSTIC_PERIOD = 1.0  # s of sim time
+UNPACED_DEPTH = 100  # history of markers and /diagnostics (see where they are made)
 FAST_TICK = 0.0005  # s of wall time between checks of the step lock while none awaits a message
 # ... and while one does (its callback checks at once): bounds the lock's timeouts'
 # resolution and how late a commander or consumer appearing is seen; far below
@@ -118,8 +119,13 @@ class KinematicSim(Node):
         )
         self.pub_range = self.create_publisher(Range, "head_range", reliable, **quiet)
         self.pub_body = self.create_publisher(BodyState, "body_state", reliable, **quiet)
-        self.pub_markers = self.create_publisher(MarkerArray, "markers", reliable)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", reliable)
+        # Not paced by the consumers' step_received, and repeated every clock_repeat of
+        # wall time while time waits (for a consumer, or for ~/release): a subscriber that
+        # stalls for a second missed 22 /diagnostics from a depth of 10 (a fresh-clone run
+        # of test_experiment_complete). 100 holds 5 s of those repeats.
+        unpaced = QoSProfile(depth=UNPACED_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+        self.pub_markers = self.create_publisher(MarkerArray, "markers", unpaced)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", unpaced)
         self.pub_clock = (
             self.create_publisher(ClockMsg, "/clock", reliable, **quiet) if self.fast else None
         )
