@@ -265,6 +265,10 @@ def test_every_message_sent_is_in_its_bag_on_a_reused_graph(graph, tmp_path):
                 assert own_status(who) or who.startswith("/diagnostics"), f"{name}: no {who}"
                 continue
             got = [s for s, _, _ in recorded[who]]
+            if name == names[0]:
+                # The first bag starts with the graph: the startup repeats at sim time 0,
+                # sent before the probe had met every publisher, may be in the bag only.
+                got = assert_same_run(who, recorded[who], items, name)
             first, last = got[0], got[-1]
             assert got == [s for s, _, _ in items if first <= s <= last], f"{name}: {who}"
             assert first > ends.get(who, 0), f"{who}: {name} overlaps the bag before"
