@@ -26,13 +26,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from snake_common.stamps import NS_PER_S
 
 from snake_gait.errors import GaitError
 from snake_gait.plan import PATTERNS, GaitPlan
 from snake_gait.sequencer import ABORTED, RUNNING, Sequencer
 
 STATE_RATE_HZ = 50.0
-NS_PER_S = 1_000_000_000
 PHASE_IDLE = 0  # snake_msgs/GaitState PHASE_IDLE: the phase reported while no goal runs
 
 
