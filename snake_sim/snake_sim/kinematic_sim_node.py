@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections import Counter
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
@@ -45,13 +44,14 @@ from snake_common import ros_params
 from snake_msgs.msg import BodyState, ModuleStateArray
 from snake_sim import conversions
 from snake_sim.blas import limit_threads
+from snake_sim.command_watch import CommandWatch
 from snake_sim.errors import CommandError, ConfigError
 from snake_sim.model import SimConfig, SnakeSim
 from snake_sim.model_status import model_report
 from snake_sim.run_hold import Idle, RunHold
 from snake_sim.settings import SIM, Mode
 from snake_sim.solver_health import SolverHealth
-from snake_sim.step_lock import Event, LockSettings, StepLock
+from snake_sim.step_lock import CONSUMED, Event, LockSettings, StepLock
 
 NAME = "kinematic_sim"
 NAMESPACE = "/snake"
@@ -64,7 +64,6 @@ FAST_TICK = 0.0005  # s of wall time between checks of the step lock while none 
 # resolution and how late a commander or consumer appearing is seen; far below
 # step_lock.STALL_S, so these polls never count as the node being stalled.
 WAIT_TICK = 0.005
-CONSUMED = "step_received"  # consumers report here the sim time of the last step they took
 
 
 def _config_reason(values: dict) -> str | None:
@@ -88,14 +87,14 @@ class KinematicSim(Node):
         self.fast = self.mode == Mode.FAST
         self.dt = 1.0 / self._values["sim.rate_hz"]
         self.lock = StepLock(LockSettings.from_params(self._values), time.monotonic())
-        self.rejected: Counter = Counter()
+        self.commands = CommandWatch(
+            self._values["sim.command_timeout"], self.fast, time.monotonic()
+        )
         self.solver = SolverHealth()
-        self.command_wall = time.monotonic()
         self.wall_start = time.monotonic()
         self.clock_start = 0.0  # sim time of the last reset (the clock is monotonic across)
         self.last_markers = -math.inf
         self.last_diagnostics = -math.inf
-        self.holding = False
         # Time stands still at the start and after a reset until ~/release, and after ~/hold
         # (snake_sim.run_hold).
         self.run_hold = RunHold(self.fast, self._values["sim.hold_until_release"])
@@ -159,14 +158,13 @@ class KinematicSim(Node):
         except ConfigError as exc:
             response.success, response.message = False, str(exc)
             return response
-        self.holding = False
         held = self.run_hold.reset(self._values["sim.hold_until_release"])
         self.lock.settings = LockSettings.from_params(self._values)
         # A new run, its counters and periods as a fresh node's: a recorder that starts a
         # bag per run (snake-experiment's reused graphs) stores each run's own counts.
         self.lock.restart()
         self.solver = SolverHealth()
-        self.rejected.clear()
+        self.commands.restart(self._values["sim.command_timeout"])
         self.last_markers = self.last_diagnostics = -math.inf
         self.wall_start = time.monotonic()
         self.clock_start = self.clock_time
@@ -201,14 +199,13 @@ class KinematicSim(Node):
         try:
             self.model.set_command(*conversions.command_from_msg(msg))
         except CommandError as exc:
-            self.rejected[exc.kind] += 1
+            self.commands.reject(exc.kind)
             self.get_logger().warning(
                 f"joint_commands rejected ({exc.kind}): {exc}; keeping the last setpoint",
                 throttle_duration_sec=1.0,
             )
             return
-        self.holding = False
-        self.command_wall = time.monotonic()
+        self.commands.accept(time.monotonic())
         self.lock.command(conversions.seconds(msg.header.stamp))
         if self.fast:
             self._advance()  # the command the lock may wait for: step now, not at a tick
@@ -280,20 +277,7 @@ class KinematicSim(Node):
         return verdict
 
     def _warn(self, event: Event) -> None:
-        t, v = self.clock_time, self._values
-        text = {
-            Event.FIRST_COMMAND_TIMEOUT: f"no joint_commands within "
-            f"{v['sim.first_command_timeout']:g} s of a publisher appearing (sim time {t:.3f} s): "
-            "stepping without waiting until the first command arrives",
-            Event.LOCK_TIMEOUT: f"joint_commands for sim time {t:.3f} s not in within "
-            f"sim.lock_timeout = {v['sim.lock_timeout']:g} s (latest stamped "
-            f"{self.lock.command_stamp!r}, sim time {t!r}): stepping without them "
-            "(this run is not lockstep)",
-            Event.CONSUMER_TIMEOUT: f"a {CONSUMED} consumer has not taken sim time {t:.3f} s "
-            f"within sim.consumer_timeout = {v['sim.consumer_timeout']:g} s: stepping on "
-            "(it may lose messages)",
-        }[event]
-        self.get_logger().warning(text, throttle_duration_sec=5.0)
+        self.get_logger().warning(self.lock.describe(event), throttle_duration_sec=5.0)
         # At once, not at the next period: whoever records the run sees the count.
         self.pub_diag.publish(self._diagnostics(self._stamp(), self.model.snapshot))
 
@@ -304,17 +288,9 @@ class KinematicSim(Node):
         self.get_clock().set_ros_time_override(RosTime.from_msg(msg.clock))
 
     def _step(self) -> None:
-        timeout = self._values["sim.command_timeout"]
-        stamp = self.lock.command_stamp
-        if timeout > 0 and not self.holding and stamp is not None:
-            age = self.clock_time - stamp if self.fast else time.monotonic() - self.command_wall
-            if age > timeout:
-                self.model.hold()
-                self.holding = True
-                self.get_logger().warning(
-                    f"joint_commands older than {timeout} s: holding position",
-                    throttle_duration_sec=5.0,
-                )
+        if self.commands.goes_stale(self.lock.command_stamp, self.clock_time, time.monotonic()):
+            self.model.hold()
+            self.get_logger().warning(self.commands.stale_text(), throttle_duration_sec=5.0)
         snap = self.model.step(self.dt)
         self.lock.advance()  # realtime mode too: it counts the steps and their sim time
         if self.solver.record(snap.solver.status, snap.solver.iterations):
@@ -333,7 +309,9 @@ class KinematicSim(Node):
         snap = self.model.snapshot
         cfg = self.model.config
         self.pub_joints.publish(conversions.joint_state_msg(snap, stamp))
-        self.pub_modules.publish(conversions.module_states_msg(snap, cfg, stamp, self.holding))
+        self.pub_modules.publish(
+            conversions.module_states_msg(snap, cfg, stamp, self.commands.holding)
+        )
         self.pub_range.publish(conversions.range_msg(self.model.range_reading(), cfg, stamp))
         self.pub_body.publish(conversions.body_state_msg(snap, stamp))
         t = self.clock_time
@@ -345,9 +323,10 @@ class KinematicSim(Node):
             self.pub_diag.publish(self._diagnostics(stamp, snap))
 
     def _diagnostics(self, stamp, snap):
+        watch = self.commands
         level, message, values = model_report(
-            self.mode, self.lock, self.rejected, snap, self.model.config, self.solver,
-            self.holding, self.clock_time - self.clock_start, time.monotonic() - self.wall_start,
+            self.mode, self.lock, watch.rejected, snap, self.model.config, self.solver,
+            watch.holding, self.clock_time - self.clock_start, time.monotonic() - self.wall_start,
         )  # fmt: skip
         return conversions.diagnostics_msg(stamp, f"{NAME}: model", level, message, values)
 

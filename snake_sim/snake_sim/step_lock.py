@@ -28,6 +28,7 @@ from snake_sim.settings import SIM
 
 EPS = 1e-9  # s: stamps that are equal up to float rounding
 STALL_S = 0.02  # s of wall time between polls beyond which the node counts as stalled
+CONSUMED = "step_received"  # consumers report here the sim time of the last step they took
 
 
 class Event(Enum):
@@ -149,6 +150,22 @@ class StepLock:
         self.command_stamp = None
         self.commander_since = None
         self._heard = False
+
+    def describe(self, event: Event) -> str:
+        """The warning for an event a poll returned, at the current sim time."""
+        t, s = self.time, self.settings
+        return {
+            Event.FIRST_COMMAND_TIMEOUT: f"no joint_commands within "
+            f"{s.first_command_timeout:g} s of a publisher appearing (sim time {t:.3f} s): "
+            "stepping without waiting until the first command arrives",
+            Event.LOCK_TIMEOUT: f"joint_commands for sim time {t:.3f} s not in within "
+            f"sim.lock_timeout = {s.lock_timeout:g} s (latest stamped "
+            f"{self.command_stamp!r}, sim time {t!r}): stepping without them "
+            "(this run is not lockstep)",
+            Event.CONSUMER_TIMEOUT: f"a {CONSUMED} consumer has not taken sim time {t:.3f} s "
+            f"within sim.consumer_timeout = {s.consumer_timeout:g} s: stepping on "
+            "(it may lose messages)",
+        }[event]
 
     @property
     def clock_sent_at(self) -> float:
