@@ -134,7 +134,12 @@ def goal_cpu(rate_hz: float = 500.0, cycles: int = 5) -> list[dict]:
         if not client.wait_for_server(timeout_sec=30.0):
             raise RuntimeError("no locomote action server")
         sent = graph.send_goal(client, Locomote.Goal(cycles=cycles))
-        wait_until(sent.done, 10.0, "the goal to be accepted")
+        try:
+            # As long as snake-experiment gives it: 10 s once ran out on a loaded machine.
+            wait_until(sent.done, 30.0, "the goal to be accepted")
+        except Exception as exc:
+            # Was the goal lost, or its answer ("Failed to send goal response")? The log says.
+            raise RuntimeError(f"{exc}; gait_planner's log ends: {proc.tail(20)}") from exc
         wall0, cpu0 = time.monotonic(), _cpu_seconds(proc.pid)
         result = graph.get_result(sent.result())
         wait_until(result.done, 60.0, "the locomote result")

@@ -14,12 +14,8 @@ from snake_common.graph import Graph
 from snake_common.node_args import format_param, ros_arguments
 from snake_common.processes import NodeProcess, ProcessError, wait_until
 
-# The name the tests have used for the harness's failures.
-HarnessError = ProcessError
-
 __all__ = [
     "Graph",
-    "HarnessError",
     "NodeProcess",
     "ProcessError",
     "claim_domain_id",

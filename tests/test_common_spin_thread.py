@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 import rclpy
-from harness import HarnessError, wait_until
+from harness import ProcessError, wait_until
 from rclpy.executors import SingleThreadedExecutor
 from snake_common.spin_thread import SpinThread, SpunNode
 from std_msgs.msg import String
@@ -153,7 +153,7 @@ def test_goal_answers_from_another_process_are_never_dropped(graph):
             future = graph.send_goal(client, Locomote.Goal(cycles=1))  # SpunNode: paused inside
             try:
                 wait_until(future.done, 5, "the goal's answer")
-            except HarnessError:
+            except ProcessError:
                 lost += 1
     finally:
         sys.setswitchinterval(before)

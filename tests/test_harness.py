@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from harness import HarnessError, claim_domain_id, format_param, ros_arguments, wait_until
+from harness import ProcessError, claim_domain_id, format_param, ros_arguments, wait_until
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from samples import sample_messages
 
@@ -69,7 +69,7 @@ def test_a_crashing_process_is_reported_with_its_output(graph):
     crasher = graph.start(sys.executable, "-c", "raise SystemExit('boom 42')", ros=False)
     wait_until(lambda: not crasher.running(), 10, "the process to exit")
     graph.processes.remove(crasher)  # judged here, not at teardown
-    with pytest.raises(HarnessError, match="boom 42"):
+    with pytest.raises(ProcessError, match="boom 42"):
         crasher.assert_clean_exit()
 
 
@@ -82,7 +82,7 @@ def test_stop_sends_sigint_and_reads_the_exit_code(graph):
 
 
 def test_wait_until_times_out_with_the_reason():
-    with pytest.raises(HarnessError, match="the moon"):
+    with pytest.raises(ProcessError, match="the moon"):
         wait_until(lambda: False, 0.05, "the moon")
 
 

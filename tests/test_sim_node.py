@@ -15,7 +15,7 @@ from snake_common.stamps import seconds
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
-from snake_msgs.msg import BodyState, ModuleStateArray
+from snake_msgs.msg import BodyState, ModuleState, ModuleStateArray
 
 pytestmark = pytest.mark.integration
 
@@ -122,6 +122,34 @@ def test_bad_commands_are_rejected_counted_and_change_nothing(graph, bad, kind):
     for s in states:
         assert s.modules[0].linear_setpoint == pytest.approx(0.01)
         assert all(m.revolute_setpoint == 0.0 for m in s.modules)
+
+
+def test_stale_commands_make_the_modules_hold_until_a_new_command(graph):
+    """sim.command_timeout: a commander that goes silent leaves the robot holding its
+    measured position (WATCHDOG_HOLD, a WARN), warned once; a new command ends it."""
+    proc = start(graph, **{"sim.command_timeout": 0.5})
+    hold = ModuleState.STATUS_WATCHDOG_HOLD
+    pub = graph.publisher(JointState, f"{NS}/joint_commands", 10)
+    wait_until(lambda: graph.node.count_subscribers(f"{NS}/joint_commands") > 0, 10, "sub")
+    pub.publish(command(pose(0.01)))
+    held = graph.wait_for_message(
+        f"{NS}/module_states", ModuleStateArray, lambda m: m.modules[0].status & hold, timeout=10
+    )
+    assert all(m.status & hold for m in held.modules)
+    diag = graph.wait_for_message(
+        "/diagnostics", DiagnosticArray, lambda m: "stale" in m.status[0].message, timeout=10
+    )
+    assert diag.status[0].level == b"\x01"  # WARN
+    proc.wait_for_output(r"joint_commands older than 0.5 s: holding position", timeout=5)
+    pub.publish(command(pose(0.002)))
+    graph.wait_for_message(
+        f"{NS}/module_states",
+        ModuleStateArray,
+        lambda m: (
+            not m.modules[0].status & hold and abs(m.modules[0].linear_setpoint - 0.002) < 1e-12
+        ),
+        timeout=10,
+    )
 
 
 def set_params(graph, values):

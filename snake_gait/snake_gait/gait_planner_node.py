@@ -41,7 +41,7 @@ from snake_gait.odometry import NOT_MEASURED, HeadOdometry
 from snake_gait.params import ALL_SPECS
 from snake_gait.plan import GaitPlan, build_plan
 from snake_gait.sequencer import ABORTED, CANCELED, RUNNING, SUCCEEDED, Sequencer, Sequencing
-from snake_gait.stream import CommandStream, goal_pattern
+from snake_gait.stream import CommandStream, GoalProgress, goal_pattern
 from snake_gait.ticks import TickSchedule
 from snake_msgs.action import Locomote
 from snake_msgs.msg import BodyState, GaitState
@@ -307,13 +307,12 @@ class GaitPlannerNode(Node):
         )
         self._odometry_now().start()  # again when cycle 1 begins: the approach is no travel
         self.get_logger().info(f"locomote: {goal.cycles} cycle(s) of {pattern}")
-        reported, changed = None, None
+        progress, changed = GoalProgress(), None
         while self.context.ok():
             if goal_handle.is_cancel_requested:
                 run.cancel("canceled by the client")
-            where = (run.cycle, run.phase, run.distance)
-            if where[0] > 0 and where != reported:
-                reported = where
+            where = progress.due(run.cycle, run.phase, run.distance)
+            if where is not None:
                 goal_handle.publish_feedback(
                     conversions.feedback(*where, self._odometry_now().travel())
                 )

@@ -70,6 +70,22 @@ class StateThrottle:
         return False
 
 
+class GoalProgress:
+    """A goal's feedback: due once per new (cycle, phase, distance), none during its
+    approach (cycle 0), so a client sees each step of the goal once."""
+
+    def __init__(self):
+        self._last: tuple | None = None
+
+    def due(self, cycle: int, phase: int, distance: float) -> tuple | None:
+        """(cycle, phase, distance) if the client has not been told it yet, else None."""
+        where = (cycle, phase, distance)
+        if cycle <= 0 or where == self._last:
+            return None
+        self._last = where
+        return where
+
+
 @dataclass(frozen=True)
 class GaitStateFields:
     """What gait_state says at one tick (the node adds the plan's fields and the stamp)."""

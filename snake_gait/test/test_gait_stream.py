@@ -13,7 +13,13 @@ from snake_gait.errors import GaitError
 from snake_gait.params import resolve_gait
 from snake_gait.plan import PATTERNS, build_plan
 from snake_gait.sequencer import ABORTED, SUCCEEDED, Sequencer, Sequencing
-from snake_gait.stream import STATE_RATE_HZ, CommandStream, StateThrottle, goal_pattern
+from snake_gait.stream import (
+    STATE_RATE_HZ,
+    CommandStream,
+    GoalProgress,
+    StateThrottle,
+    goal_pattern,
+)
 
 PLAN = build_plan(resolve_gait({}))
 PERIOD = 1.0 / STATE_RATE_HZ
@@ -207,3 +213,13 @@ def test_goal_pattern():
         goal_pattern("crawl", PLAN.pattern, 1)
     with pytest.raises(GaitError, match="cycles must be at least 1"):
         goal_pattern("", PLAN.pattern, 0)
+
+
+def test_goal_progress_is_due_once_per_new_step_of_the_goal_and_never_in_its_approach():
+    progress = GoalProgress()
+    assert progress.due(0, 1, 0.0) is None  # the approach to the first cycle's pose
+    assert progress.due(1, 0, 0.0) == (1, 0, 0.0)
+    assert progress.due(1, 0, 0.0) is None  # told already
+    assert progress.due(1, 1, 0.0) == (1, 1, 0.0)
+    assert progress.due(1, 1, 0.004) == (1, 1, 0.004)  # the distance moved on
+    assert progress.due(2, 0, 0.004) == (2, 0, 0.004)
