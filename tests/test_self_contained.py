@@ -12,9 +12,7 @@ import subprocess
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-OUTSIDE = re.compile(r"PAPER-NOTES\.md|DESIGN\.md|ros2-jazzy-from-pypi")
-# A user-facing help string in a file another change rewrites; its fix goes in with that change.
-LEFT = {"snake_analysis/snake_analysis/cli.py"}
+OUTSIDE = re.compile(r"PAPER-NOTES|DESIGN\.md|ros2-jazzy-from-pypi")
 LINK = re.compile(r"\]\(([\w.-]+\.md)(#[\w-]*)?\)")
 
 
@@ -29,7 +27,7 @@ def test_nothing_cites_a_file_outside_the_repository():
     me = Path(__file__).resolve()
     offenders = []
     for path in tracked():
-        if path == me or str(path.relative_to(ROOT)) in LEFT:
+        if path == me:
             continue
         try:
             text = path.read_text()

@@ -69,7 +69,7 @@ def experiment_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("kind", choices=KINDS)
     p.add_argument("--param", action="append", default=[], metavar="NAME:=VALUE",
-                   help="a DESIGN.md parameter, passed to every node")  # fmt: skip
+                   help="a docs/design.md parameter, passed to every node")  # fmt: skip
     p.add_argument("--cycles", type=int, default=None, help="locomotion (3) and rectilinear (3)")
     p.add_argument("--out", required=True, type=Path, help="output directory")
     p.add_argument("--workers", "--jobs", dest="workers", type=int, default=None,
