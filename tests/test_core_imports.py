@@ -73,6 +73,10 @@ PRIVATE = (
     "._clock_sub",
     '"_time_source"',
     '"_clock_sub"',
+    "_make_handler",
+    "_executor_event",
+    "_work_tracker",
+    "_tasks_lock",
 )
 
 

@@ -28,12 +28,16 @@ from typing import NoReturn
 
 import rclpy
 from rclpy.exceptions import ParameterException
-from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from snake_common import dds_profile
 from snake_common.params import ParameterError
-from snake_common.rclpy_private import RCLError  # Ctrl-C inside node construction raises it
+from snake_common.rclpy_private import (  # RCLError: Ctrl-C inside node construction raises it
+    OneThreadExecutor,
+    RCLError,
+)
 
 STARTUP_ERRORS: tuple[type[BaseException], ...] = (ParameterError, ParameterException)
 
@@ -53,7 +57,7 @@ def run_node(
     args: list[str] | None = None,
     *,
     startup_errors: tuple[type[BaseException], ...] = (),
-    executor_factory: Callable[[], Executor] = SingleThreadedExecutor,
+    executor_factory: Callable[[], Executor] = OneThreadExecutor,
     close: Callable[[Node], int | None] | None = None,
 ) -> NoReturn:
     """Run factory()'s node until Ctrl-C/SIGTERM, rclpy shutdown, or node.done.
@@ -70,6 +74,7 @@ def run_node(
     executor = None
     code = 0
     try:
+        dds_profile.apply()  # before the first participant: Fast DDS reads it then
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         node = None if stop.is_set() else factory()
         if node is not None and not stop.is_set():

@@ -1,0 +1,146 @@
+"""OneThreadExecutor: rclpy's single-threaded executor without the wake-up it gives
+itself after each callback: one wait per callback instead of two, and the same
+callbacks run (plain and coroutine, timers, subscriptions, services)."""
+
+from __future__ import annotations
+
+import threading
+
+import pytest
+import rclpy
+import rclpy.executors
+from harness import wait_until
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.task import Future
+from snake_common.rclpy_private import OneThreadExecutor
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+
+TICKS = 100
+
+
+class _CountingWaitSets:
+    """Stands in for rclpy.executors._rclpy and counts the waits of its wait sets."""
+
+    def __init__(self, real):
+        self._real = real
+        self.waits = 0
+
+    def __getattr__(self, name):
+        return getattr(self._real, name)
+
+    def WaitSet(self, *args):  # the name rclpy calls
+        outer, inner = self, self._real.WaitSet(*args)
+
+        class Counted:
+            def __getattr__(self, name):
+                return getattr(inner, name)
+
+            def wait(self, timeout):
+                outer.waits += 1
+                return inner.wait(timeout)
+
+        return Counted()
+
+
+@pytest.fixture
+def context():
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        yield ctx
+    finally:
+        rclpy.shutdown(context=ctx)
+
+
+def waits_per_tick(monkeypatch, context, executor_type) -> float:
+    """Waits of the executor per call of a 1 kHz timer, over TICKS calls."""
+    counter = _CountingWaitSets(rclpy.executors._rclpy)
+    monkeypatch.setattr(rclpy.executors, "_rclpy", counter)
+    node = rclpy.create_node("executor_waits", context=context)
+    executor = executor_type(context=context)
+    executor.add_node(node)
+    ticks = []
+    node.create_timer(0.001, lambda: ticks.append(0))
+    try:
+        while len(ticks) < 10:  # warm-up: the first passes set up the wait sets
+            executor.spin_once(timeout_sec=1.0)
+        counter.waits, ticks[:] = 0, []
+        while len(ticks) < TICKS:
+            executor.spin_once(timeout_sec=1.0)
+        return counter.waits / TICKS
+    finally:
+        monkeypatch.undo()
+        executor.shutdown()
+        node.destroy_node()
+
+
+def test_one_wait_per_callback_where_rclpy_waits_twice(monkeypatch, context):
+    stock = waits_per_tick(monkeypatch, context, SingleThreadedExecutor)
+    lean = waits_per_tick(monkeypatch, context, OneThreadExecutor)
+    # rclpy: the timer's wait, then one the handler's own trigger ends at once
+    assert stock >= 1.8
+    assert lean <= 1.2
+
+
+def test_an_rclpy_without_the_internals_gets_rclpys_handler(monkeypatch, context):
+    def fallback(**kw):
+        executor = OneThreadExecutor(**kw)
+        executor.lean = False  # what __init__ finds when an internal is missing
+        return executor
+
+    assert waits_per_tick(monkeypatch, context, fallback) >= 1.8
+
+
+def test_plain_and_coroutine_callbacks_all_run(context):
+    """A coroutine timer that suspends (its callback group busy meanwhile), then a
+    subscription and a service of the same group: every one runs once the coroutine
+    has resumed and ended, and only the plain ones take the lean handler."""
+    node = rclpy.create_node("executor_callbacks", context=context)
+    executor = OneThreadExecutor(context=context)
+    executor.add_node(node)
+    got, answered, resumed = [], [], []
+    gate = Future()
+
+    async def waiting():
+        if not resumed:
+            resumed.append("started")
+            await gate
+            resumed.append("resumed")
+
+    def on_msg(msg):
+        got.append(msg.data)
+
+    def on_trigger(_req, resp):
+        answered.append(1)
+        resp.success = True
+        return resp
+
+    node.create_subscription(String, "executor_test", on_msg, 10)
+    node.create_service(Trigger, "executor_test_srv", on_trigger)
+    coroutine_timer = node.create_timer(0.01, waiting)
+    pub = node.create_publisher(String, "executor_test", 10)
+    client = node.create_client(Trigger, "executor_test_srv")
+    stop = threading.Event()
+    spinner = threading.Thread(
+        target=lambda: [executor.spin_once(timeout_sec=0.05) for _ in iter(stop.is_set, True)]
+    )
+    spinner.start()
+    try:
+        wait_until(lambda: resumed == ["started"], 5.0, "the coroutine timer to start")
+        gate.set_result(None)  # as a response or a goal's result would, from elsewhere
+        wait_until(lambda: resumed == ["started", "resumed"], 5.0, "the coroutine to resume")
+        wait_until(lambda: pub.get_subscription_count() > 0, 5.0, "the subscription")
+        pub.publish(String(data="hello"))
+        wait_until(lambda: got == ["hello"], 5.0, "the message")
+        wait_until(client.service_is_ready, 5.0, "the service")
+        future = client.call_async(Trigger.Request())
+        wait_until(future.done, 5.0, "the service's answer")
+        assert future.result().success and answered == [1]
+        coroutine_timer.cancel()
+        assert executor.lean_handlers > 0
+    finally:
+        stop.set()
+        spinner.join()
+        executor.shutdown()
+        node.destroy_node()
