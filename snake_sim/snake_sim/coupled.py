@@ -63,6 +63,7 @@ class Coupled:
     status: str  # the last solve's (Clarabel's status name: "Solved" when it converged)
     iterations: int  # interior-point iterations of every solve of the step
     solves: int  # programs solved (1 + the kinetic fixed point's re-solves)
+    fast_solves: int  # of them, solved by the active-set fast path (sim.solver active_set)
 
 
 def _points(theta, module, offset):
@@ -220,7 +221,7 @@ def step(
         problem.dead_stiffness = np.full(nq, cfg.linear_stiffness)
         problem.dead_play = np.full(nq, cfg.linear_backlash)
     sol = solve(problem)
-    iterations, solves = sol.iterations, 1
+    iterations, solves, fast = sol.iterations, 1, int(sol.fast_path)
     # Contact memory: the static capacity decides whether a resting contact breaks
     # away; a contact that slides in this step does so under its kinetic law at this
     # step's speed (the Stribeck decay, the stiction drop), found by a fixed point of
@@ -240,7 +241,7 @@ def step(
         problem.wall_mu = wall_mu
         _creep(problem, law, fx, fy, problem.floor_cap, dt, creep)
         sol = solve(problem)
-        iterations, solves = iterations + sol.iterations, solves + 1
+        iterations, solves, fast = iterations + sol.iterations, solves + 1, fast + sol.fast_path
     dzm = sol.dz
     dth = dzm[heading_idx]
     dz = np.concatenate((dzm[:2], [dth[0]], np.diff(dth), dzm[3 * n :]))
@@ -285,6 +286,7 @@ def step(
         status=sol.status,
         iterations=iterations,
         solves=solves,
+        fast_solves=fast,
     )
 
 

@@ -317,7 +317,8 @@ class KinematicSim(Node):
                 )
         snap = self.model.step(self.dt)
         self.lock.advance()  # realtime mode too: it counts the steps and their sim time
-        if self.solver.record(snap.solver.status, snap.solver.iterations):
+        report = snap.solver
+        if self.solver.record(report.status, report.iterations, report.solves, report.fast_solves):
             self.get_logger().warning(
                 f"statics solver failed a step ({snap.solver.status}) at sim time "
                 f"{self.clock_time:.3f} s: the robot moved by an unconverged solution "

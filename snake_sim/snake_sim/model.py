@@ -277,7 +277,7 @@ class SnakeSim:
             dq / dt, ds / dt, out.torque, out.linear_force, forces, stalled, runaway
         )
         self._snapshot.solver = step_solvers.SolverReport(
-            cfg.solver, out.status, out.iterations, out.solves
+            cfg.solver, out.status, out.iterations, out.solves, out.fast_solves
         )
         return self._snapshot
 

@@ -122,6 +122,7 @@ class StepSolution:
     eq_force: np.ndarray  # (E,) force holding each equality along its row
     status: str
     iterations: int
+    fast_path: bool = False  # solved by step_solvers' verified active-set fast path
 
 
 def _settings() -> clarabel.DefaultSettings:

@@ -14,7 +14,9 @@ steps are not counted.
 
 The interior-point iterations of the steps are counted too (the last step's and
 the total, so total / steps is the mean): a rise says the programs got harder
-(stiffer contacts, a bad scaling) before any step fails.
+(stiffer contacts, a bad scaling) before any step fails. So are the programs
+solved and, of them, those the active-set fast path solved (sim.solver =
+active_set; the rest fell back to Clarabel): their ratio is its hit rate.
 """
 
 from __future__ import annotations
@@ -35,15 +37,22 @@ class SolverHealth:
         self.by_status: Counter = Counter()  # status other than Solved -> steps
         self.iterations = 0  # the latest step's, over all its solves
         self.total_iterations = 0
+        self.solves = 0  # programs over all steps
+        self.fast_solves = 0  # of them, by the active-set fast path
 
-    def record(self, status: str | None, iterations: int = 0) -> bool:
-        """Count one step's status and interior-point iterations (status None: a step
-        without a solver, not counted); True if it is the first step to fail with
-        that status (the node warns then)."""
+    def record(self, status: str | None, iterations: int = 0, solves: int = 0,
+               fast_solves: int = 0) -> bool:  # fmt: skip
+        """Count one step's status, iterations, programs solved and those of them by
+        the fast path (status None: a step without a solver, not counted); True if
+        it is the first step to fail with that status (the node warns then)."""
         if status is None:
             return False
         if iterations < 0:
             raise ValueError(f"a step's solver iterations cannot be negative: {iterations}")
+        if not 0 <= fast_solves <= solves:
+            raise ValueError(f"fast-path solves {fast_solves} not within 0..{solves} solves")
+        self.solves += solves
+        self.fast_solves += fast_solves
         self.steps += 1
         self.latest = status
         self.iterations = iterations
@@ -72,5 +81,7 @@ class SolverHealth:
             "solver_failed_steps": self.failed_steps,
             "solver_iterations": self.iterations,
             "solver_iterations_total": self.total_iterations,
+            "solver_solves_total": self.solves,
+            "solver_fast_path_solves_total": self.fast_solves,
             **{f"solver_{status}": n for status, n in sorted(self.by_status.items())},
         }

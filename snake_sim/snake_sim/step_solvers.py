@@ -21,6 +21,7 @@ import numpy as np
 from scipy import sparse
 
 from snake_sim import quasistatic
+from snake_sim.active_set import ActiveSet
 from snake_sim.quasistatic import Conic, StepProblem, StepSolution
 
 
@@ -29,6 +30,7 @@ class Backend(StrEnum):
 
     CLARABEL = "clarabel"  # a new Clarabel solver per program: the reference
     CLARABEL_REUSE = "clarabel_reuse"  # one Clarabel solver per pattern, data updated
+    ACTIVE_SET = "active_set"  # verified active-set fast path, clarabel_reuse behind it
 
 
 @dataclass(frozen=True)
@@ -38,8 +40,9 @@ class SolverReport:
     backend: str  # sim.solver
     status: str | None  # Clarabel's status name of the step's last solve ("Solved" when
     # converged); None: the step had no solver
-    iterations: int  # interior-point iterations over the step's solves
+    iterations: int  # interior-point (active_set's fast path: Newton) iterations of the step
     solves: int  # programs solved in the step
+    fast_solves: int = 0  # of them, by active_set's verified fast path (the rest fell back)
 
     @classmethod
     def none(cls, backend: str = "") -> SolverReport:
@@ -132,4 +135,6 @@ def make(backend: Backend | str):
     backend = Backend(backend)
     if backend is Backend.CLARABEL:
         return quasistatic.solve
+    if backend is Backend.ACTIVE_SET:
+        return ActiveSet(ReusingClarabel())
     return ReusingClarabel()

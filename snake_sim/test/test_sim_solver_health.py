@@ -13,6 +13,8 @@ def test_solved_steps_are_counted_and_nothing_is_inaccurate_or_failed():
         "solver_failed_steps": 0,
         "solver_iterations": 0,
         "solver_iterations_total": 0,
+        "solver_solves_total": 0,
+        "solver_fast_path_solves_total": 0,
     }
     for _ in range(3):
         assert not h.record("Solved")
@@ -61,4 +63,24 @@ def test_a_negative_iteration_count_is_refused_and_changes_nothing():
     before = h.values()
     with pytest.raises(ValueError, match="iterations"):
         h.record("Solved", -1)
+    assert h.values() == before
+
+
+def test_solves_and_fast_path_solves_are_summed_over_the_counted_steps():
+    """Their ratio is the active-set fast path's hit rate (sim.solver = active_set)."""
+    h = SolverHealth()
+    for solves, fast in ((1, 1), (2, 1), (1, 0)):
+        h.record("Solved", 5, solves, fast)
+    h.record(None, 0, 3, 3)  # no solver: not counted
+    v = h.values()
+    assert v["solver_solves_total"] == 4 and v["solver_fast_path_solves_total"] == 2
+
+
+@pytest.mark.parametrize("solves, fast", [(1, 2), (1, -1)])
+def test_more_fast_path_solves_than_solves_are_refused_and_change_nothing(solves, fast):
+    h = SolverHealth()
+    h.record("Solved", 7, 1, 1)
+    before = h.values()
+    with pytest.raises(ValueError, match="fast-path solves"):
+        h.record("Solved", 3, solves, fast)
     assert h.values() == before

@@ -32,9 +32,10 @@ from hypothesis import strategies as st
 from keyposes import KeyposeDrive, concertina_keyposes
 from snake_sim.model import SimConfig, SnakeSim
 from snake_sim.quasistatic import StepProblem
+from snake_sim.active_set import ActiveSet, Dense, mode_of
 from snake_sim.step_solvers import Backend, CscPattern, ReusingClarabel
 
-from snake_sim import quasistatic, step_solvers
+from snake_sim import active_set, quasistatic, step_solvers
 
 POTENTIAL_REL = 1e-6
 GAP = 1e-12  # quasistatic.TOL
@@ -148,6 +149,87 @@ def test_the_reused_solver_agrees_with_a_new_one_on_random_programs(seed, n, nc,
     assert solver.setups == 1
 
 
+@settings(max_examples=25, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(2, 7),
+    nc=st.integers(0, 4),
+    nw=st.integers(0, 4),
+    ns=st.integers(0, 3),
+    nd=st.integers(0, 2),
+    ne=st.integers(0, 1),
+    spread=st.sampled_from([0.01, 0.2]),
+)
+def test_the_active_set_agrees_with_a_new_solver_on_random_programs(
+    seed, n, nc, nw, ns, nd, ne, spread
+):
+    """The same runs of programs through the active-set backend: whether a program
+    takes the verified fast path (its mode predicted from the last solution, 1 %
+    or 20 % variation per step) or falls back to Clarabel, the solution is the
+    reference's; every program is counted once, as a hit or a fallback."""
+    rng = np.random.default_rng(seed)
+    solver = ActiveSet(ReusingClarabel())
+    p = random_program(rng, n, nc, nw, ns, nd, ne)
+    fast = 0
+    for _ in range(4):
+        got = solver(p)
+        assert_agree(p, quasistatic.solve(p), got)
+        fast += got.fast_path
+        p = perturbed(rng, p, spread)
+    assert solver.hits == fast and solver.hits + solver.fallbacks == 4
+    assert solver.fallbacks >= 1  # the first program has no prediction
+
+
+def test_the_fast_path_counts_its_hits_on_programs_that_keep_their_mode():
+    """Programs 1 % apart with sliding and sticking contacts, an active wall and a
+    yielding spring keep their modes: after the first (fallback, no prediction)
+    every one is a verified hit, reports Solved with its Newton iterations, and
+    agrees with the reference."""
+    rng = np.random.default_rng(11)
+    solver = ActiveSet(ReusingClarabel())
+    p = random_program(rng, 6, 4, 3, 2, 1, 1)
+    p.wall_gap[0] = 0.01  # pressed against the first wall
+    modes = []
+    for i in range(6):
+        got = solver(p)
+        assert_agree(p, quasistatic.solve(p), got)
+        assert got.fast_path == (i > 0)
+        if i:
+            assert got.status == "Solved" and got.iterations >= 1
+        modes.append(mode_of(Dense.of(p), got.dz))
+        p = perturbed(rng, p, 0.01)
+    assert (solver.hits, solver.fallbacks) == (5, 1)
+    m = modes[-1]  # the modes the hits were verified in: not all of one kind
+    assert m.plus.any() or m.minus.any()
+    assert (m.floor == active_set.STUCK).any() or (m.floor != active_set.STUCK).any()
+
+
+def test_a_wrongly_predicted_mode_falls_back_and_still_agrees(monkeypatch):
+    """The load reversed between two programs: every contact's predicted mode (the
+    first program's) is wrong for the second. Without corrections the candidate
+    fails verification and Clarabel solves it; with them the corrected mode may
+    hit; either way the answer is the reference's."""
+    rng = np.random.default_rng(5)
+    p = random_program(rng, 6, 4, 3, 2, 1, 1)
+    q = copy.copy(p)
+    q.gradient = -3.0 * p.gradient
+    before = mode_of(Dense.of(p), quasistatic.solve(p).dz)
+    after = mode_of(Dense.of(q), quasistatic.solve(q).dz)
+    assert not np.array_equal(before.floor, after.floor)  # the prediction is wrong
+    monkeypatch.setattr(active_set, "CORRECTIONS", 0)
+    solver = ActiveSet(ReusingClarabel())
+    assert_agree(p, quasistatic.solve(p), solver(p))
+    got = solver(q)
+    assert not got.fast_path and (solver.hits, solver.fallbacks) == (0, 2)
+    assert_agree(q, quasistatic.solve(q), got)
+    monkeypatch.setattr(active_set, "CORRECTIONS", 3)
+    solver = ActiveSet(ReusingClarabel())
+    solver(p)
+    got = solver(q)
+    assert solver.corrections >= 1 and solver.hits + solver.fallbacks == 2
+    assert_agree(q, quasistatic.solve(q), got)
+
+
 def test_a_changed_pattern_builds_a_new_solver_and_still_agrees():
     """A program with one more contact (as a new term in the assembly would add)
     is not forced into the old solver's pattern."""
@@ -205,14 +287,14 @@ def dead_zone(p, dz, lipschitz=False):
     return -p.dead_stiffness * np.sign(e) * np.maximum(np.abs(e) - p.dead_play / 2, 0.0)
 
 
-def _gait_run(n, steps, overrides=None):
+def _gait_run(n, steps, overrides=None, backend=ReusingClarabel):
     """Drive the concertina key poses through the coupled step, every program solved
-    by both backends (the reference's answer carries the run on)."""
+    by the reference and the backend (the reference's answer carries the run on)."""
     cfg = SimConfig.from_params({"robot.module_count": n, **(overrides or {})})
     sim = SnakeSim(cfg)
     keys = concertina_keyposes(n, 3, cfg.pipe.clearance, cfg.module_length, 0.05)
     drive = KeyposeDrive(keys, cfg.limits.omega_max, cfg.limits.speed_max)
-    reused = ReusingClarabel()
+    reused = backend()
     seen = []
 
     def both(p):
@@ -227,15 +309,20 @@ def _gait_run(n, steps, overrides=None):
     return seen, reused
 
 
+def _active_set():
+    return ActiveSet(ReusingClarabel())
+
+
+@pytest.mark.parametrize("backend", [ReusingClarabel, _active_set])
 @pytest.mark.parametrize(
     "n, overrides",
     [(8, None), (7, {"sim.linear_stiffness": 2e4, "sim.linear_backlash": 2.5e-4})],
 )
-def test_the_reused_solver_agrees_with_a_new_one_on_gait_steps(n, overrides):
+def test_the_reused_solver_agrees_with_a_new_one_on_gait_steps(n, overrides, backend):
     """Every program of a concertina run (rigid and compliant linear joints): the
-    reused solver's increment, torques and forces are the reference's, with one
-    solver build for the run."""
-    seen, reused = _gait_run(n, 150, overrides)
+    reused solver's (and the active set's, fast path or fallback) increment,
+    torques and forces are the reference's, with one solver build for the run."""
+    seen, reused = _gait_run(n, 150, overrides, backend)
     assert max(np.abs(ref.dz).max() for _, ref, _ in seen) > 1e-4  # the drive did move it
     for p, ref, got in seen:
         assert_agree(dense(p), ref, got)
@@ -256,6 +343,9 @@ def test_the_reused_solver_agrees_with_a_new_one_on_gait_steps(n, overrides):
             # complementarity: the work lambda * gap of each contact, within the
             # reduced tolerance a converged step meets (the step's costs ~1e-4 J)
             assert (lam * np.maximum(slack, 0.0) <= 1e-9).all()
+    if isinstance(reused, ActiveSet):
+        assert reused.hits > 0 and reused.hits + reused.fallbacks == len(seen)
+        reused = reused.fallback
     assert reused.setups == 1
 
 
@@ -284,6 +374,21 @@ def test_each_backend_runs_the_same_step():
         out[backend] = snap.joint_position
         assert snap.solver.backend == backend.value
     np.testing.assert_allclose(out[Backend.CLARABEL], out[Backend.CLARABEL_REUSE], atol=1e-9)
+    np.testing.assert_allclose(out[Backend.CLARABEL], out[Backend.ACTIVE_SET], atol=1e-9)
+
+
+def test_the_active_set_backend_reports_its_fast_path_solves():
+    """sim.solver = active_set: the step's SolverReport counts the solves the fast
+    path verified (none in the first step: no prediction yet), Solved then."""
+    cfg = SimConfig.from_params({"robot.module_count": 4, "sim.solver": "active_set"})
+    sim = SnakeSim(cfg)
+    sim.set_command(cfg.joint_names, np.concatenate((np.full(3, 0.2), np.full(3, 0.01))))
+    reports = [sim.step(0.01).solver for _ in range(20)]
+    assert reports[0].fast_solves == 0
+    assert all(0 <= r.fast_solves <= r.solves for r in reports)
+    hits = [r for r in reports if r.fast_solves == r.solves]
+    assert hits and all(r.status == "Solved" for r in hits)
+    assert sum(r.fast_solves for r in reports) == sim._solve.hits
 
 
 def test_an_unknown_backend_is_refused():
