@@ -43,6 +43,13 @@ START_S = 0.2  # s of sim time: past gait_planner's first command
 def core_rtf(
     n: int, statics: str = "coupled", solver: str = "clarabel_reuse", extra: dict | None = None
 ) -> float:
+    return core_run(n, statics, solver, extra)[0]
+
+
+def core_run(
+    n: int, statics: str = "coupled", solver: str = "clarabel_reuse", extra: dict | None = None
+) -> tuple[float, SnakeSim]:
+    """(real-time factor, the simulation after the run: its backend's counters)."""
     cfg = SimConfig.from_params(
         {"robot.module_count": n, "sim.statics": statics, "sim.solver": solver, **(extra or {})}
     )
@@ -55,7 +62,7 @@ def core_rtf(
         q, _, _ = plan.sample((i * DT) % plan.cycle_duration)
         sim.set_command(names, list(q))
         sim.step(DT)
-    return CORE_SIM_S / (time.perf_counter() - start)
+    return CORE_SIM_S / (time.perf_counter() - start), sim
 
 
 def solver_share(n: int, solver: str) -> float:
@@ -156,6 +163,23 @@ def run() -> list[dict]:
     # cost per simulated second ~ N^p
     p = np.polyfit(np.log(SIZES), np.log([1.0 / rtf[n] for n in SIZES]), 1)[0]
     rows.append(_row("sim core", "cost growth exponent p (cost ~ N^p)", p, "", "linear (p=1)", p))
+    # the active-set fast path at every N against the default, and how often it hits
+    fast, hits = {}, {}
+    for n in SIZES:
+        fast[n], sim = core_run(n, solver=Backend.ACTIVE_SET.value)
+        hits[n] = sim._solve.hits / max(sim._solve.hits + sim._solve.fallbacks, 1)
+        rows.append(
+            _row("sim core", f"real-time factor N={n}, solver active_set", fast[n], "x",
+                 f"solver {default.value} at N={n}, this run", fast[n] / rtf[n])
+        )  # fmt: skip
+        rows.append(
+            _row("sim core", f"active_set fast-path hit rate N={n}", hits[n], "",
+                 "every program", hits[n])
+        )  # fmt: skip
+    p = np.polyfit(np.log(SIZES), np.log([1.0 / fast[n] for n in SIZES]), 1)[0]
+    rows.append(
+        _row("sim core", "cost growth exponent p, solver active_set", p, "", "linear (p=1)", p)
+    )
     v1 = core_rtf(8, "decoupled")
     rows.append(
         _row("sim core", "real-time factor N=8, v1 decoupled", v1, "x", "coupled N=8", rtf[8] / v1)

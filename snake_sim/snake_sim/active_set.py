@@ -133,8 +133,11 @@ class Mode:
     minus: np.ndarray
 
 
-def mode_of(d: Dense, dz: np.ndarray) -> Mode:
-    """The modes of a solution dz of the program d (the prediction for the next)."""
+def mode_of(d: Dense, dz: np.ndarray, wall_z: tuple | None = None) -> Mode:
+    """The modes of a solution dz of the program d (the prediction for the next);
+    with the wall rows' multipliers wall_z (plus, minus), a row touching with no
+    force (grazing) is predicted free: taking it in would tie a body that may
+    leave the wall next step."""
     scale = max(np.abs(dz).max(initial=0.0), 1e-300)
     e = d.sa @ dz - d.so
     spring = np.where(np.abs(e) * d.sk > d.sl, np.sign(e), 0).astype(int)
@@ -150,6 +153,10 @@ def mode_of(d: Dense, dz: np.ndarray) -> Mode:
     tol = FEASIBILITY * np.maximum(1.0, np.abs(d.gap))
     plus = d.gap - d.wp @ dz <= tol
     minus = d.gap - d.wm @ dz <= tol
+    if wall_z is not None:
+        zp, zm = wall_z
+        force = DUAL * max(np.abs(zp).max(initial=0.0), np.abs(zm).max(initial=0.0), 1e-300)
+        plus, minus = plus & (zp > force), minus & (zm > force)
     return Mode(spring, dead, floor.astype(int), u, plus, minus)
 
 
@@ -291,7 +298,9 @@ def admissible(d: Dense, m: Mode, null: np.ndarray, nu: np.ndarray) -> np.ndarra
         out = norm > radius
         gx, gy = (sx / b / norm / (cap * b))[out], (sy / norm / cap)[out]
         res.append(norm[out] - radius)
-        jac.append(gx[:, None] * null[ne : ne + k][out] + gy[:, None] * null[ne + k : ne + 2 * k][out])
+        jac.append(
+            gx[:, None] * null[ne : ne + k][out] + gy[:, None] * null[ne + k : ne + 2 * k][out]
+        )
         y = y - np.linalg.lstsq(np.vstack(jac), np.concatenate(res), rcond=None)[0]
     return nu + null @ y
 
@@ -407,9 +416,21 @@ def corrected(d: Dense, m: Mode, x: np.ndarray, v: Verdict) -> Mode:
     release = -DUAL * max(np.abs(np.concatenate((v.plus_nu, v.minus_nu))).max(initial=0.0), 1e-300)
     plus[np.flatnonzero(m.plus)[v.plus_nu < release]] = False
     minus[np.flatnonzero(m.minus)[v.minus_nu < release]] = False
-    plus |= new.plus & ~m.plus
-    minus |= new.minus & ~m.minus
+    # a wall newly violated on both rows takes in the more violated one only: both
+    # would also stop its end along the wall, which its multipliers then decide
+    over_p, over_m = d.wp @ x - d.gap, d.wm @ x - d.gap
+    plus |= new.plus & ~m.plus & ~(new.minus & ~m.minus & (over_m > over_p))
+    minus |= new.minus & ~m.minus & ~(new.plus & ~m.plus & (over_p >= over_m))
     return Mode(new.spring, new.dead, floor, u, plus, minus)
+
+
+def _wall_multipliers(d: Dense, sol: StepSolution) -> tuple:
+    """The wall rows' multipliers (n + mu t, n - mu t) of a solution: the normal
+    force lambda = z+ + z- and the friction mu (z- - z+); rows of mu = 0 coincide
+    and share lambda."""
+    lam = np.asarray(sol.wall_force, float)
+    half = np.divide(sol.wall_friction, d.mu, out=np.zeros_like(lam), where=d.mu > 0)
+    return 0.5 * (lam - half), 0.5 * (lam + half)
 
 
 class ActiveSet:
@@ -434,12 +455,13 @@ class ActiveSet:
                 verdict = verify(d, mode, r, x, nu, solves)
                 if verdict.ok:
                     self.hits += 1
-                    self._mode = mode_of(d, x)
+                    sol = verdict.solution
+                    self._mode = mode_of(d, x, _wall_multipliers(d, sol))
                     return verdict.solution
                 if attempt < CORRECTIONS:
                     self.corrections += 1
                     mode = corrected(d, mode, x, verdict)
         self.fallbacks += 1
         sol = self.fallback(p)
-        self._mode, self._sizes = mode_of(d, sol.dz), d.sizes()
+        self._mode, self._sizes = mode_of(d, sol.dz, _wall_multipliers(d, sol)), d.sizes()
         return sol

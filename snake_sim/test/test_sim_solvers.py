@@ -30,9 +30,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from keyposes import KeyposeDrive, concertina_keyposes
+from snake_sim.active_set import ActiveSet, Dense, mode_of
 from snake_sim.model import SimConfig, SnakeSim
 from snake_sim.quasistatic import StepProblem
-from snake_sim.active_set import ActiveSet, Dense, mode_of
 from snake_sim.step_solvers import Backend, CscPattern, ReusingClarabel
 
 from snake_sim import active_set, quasistatic, step_solvers
