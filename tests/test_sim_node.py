@@ -328,6 +328,25 @@ def test_diagnostics_count_the_solvers_inaccurate_steps_by_status(graph):
     assert int(diag_value(restarted, "solver_iterations_total")) < before_iterations
 
 
+def test_diagnostics_count_the_active_set_fast_paths_solves(graph):
+    """sim.solver = active_set on the node: /diagnostics counts the programs solved
+    and those the verified fast path solved; a head bend held still keeps its
+    modes, so the fast path takes some of them (the rest fell back to Clarabel)."""
+    start(graph, **{"sim.solver": "active_set"})
+    pub = graph.publisher(JointState, f"{NS}/joint_commands", 10)
+    wait_until(lambda: graph.node.count_subscribers(f"{NS}/joint_commands") > 0, 10, "sub")
+    pub.publish(command([0.5] + [0.0] * 13))
+
+    def counted(m):
+        return int(diag_value(m, "solver_fast_path_solves_total") or 0) > 0
+
+    diag = graph.wait_for_message("/diagnostics", DiagnosticArray, counted, timeout=30)
+    solves = int(diag_value(diag, "solver_solves_total"))
+    assert 0 < int(diag_value(diag, "solver_fast_path_solves_total")) <= solves
+    assert solves >= int(diag_value(diag, "solver_steps"))  # >= 1 program per step
+    assert diag_value(diag, "solver_failed_steps") == "0"
+
+
 def test_fast_mode_hold_stops_time_silently_until_a_reset(graph):
     """~/hold (a run's end): no step and no repeat after it, so the gait on sim time falls
     silent too and a bag closed now holds everything; ~/reset lets time move on again."""

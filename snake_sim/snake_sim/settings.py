@@ -143,7 +143,10 @@ SIM = (
         Backend.CLARABEL_REUSE.value,
         "backend of the coupled step's program (docs/sim.md Numerics): clarabel_reuse: "
         "one Clarabel solver per sparsity pattern, its data updated each step; "
-        "clarabel: a new Clarabel solver per program (the reference)",
+        "clarabel: a new Clarabel solver per program (the reference); active_set: the "
+        "program restricted to the modes of the last solution, solved by Newton and "
+        "verified against the full program's optimality conditions, clarabel_reuse "
+        "when the check fails",
         choices=names(Backend),
     ),
     ParamSpec(
