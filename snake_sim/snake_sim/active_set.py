@@ -219,10 +219,6 @@ class _Restricted:
         b = np.concatenate((d.ev, np.zeros(2 * st.sum()), d.gap[m.plus], d.gap[m.minus]))
         return cls(q, c, a, b, _Affine.of(a, b), sl, d.jx[sl] * side[:, None], d.jy[sl], d.cap[sl])
 
-    def value(self, x) -> float:
-        return float(0.5 * x @ self.q @ x + self.c @ x
-                     + self.cap @ np.hypot(self.jw @ x, self.jy @ x))  # fmt: skip
-
     def _slides(self, x):
         vw, vy = self.jw @ x, self.jy @ x
         r = np.maximum(np.hypot(vw, vy), SLIDE_FLOOR)
@@ -231,34 +227,44 @@ class _Restricted:
         return grad, r, uw, uy
 
     def solve(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
-        """Newton's method on the directions that keep the active rows (z), from
-        the solution with the sliding forces fixed along u (their last
-        directions); returns (x, multipliers, linear solves)."""
+        """Newton's method in the coordinates y of x = xp + z y that keep the active
+        rows (every product with z formed once), from the solution with the
+        sliding forces fixed along u (their last directions); returns (x,
+        multipliers, linear solves)."""
         z, xp = self.rows.z, self.rows.xp
-        fixed = self.c + self.jw.T @ (self.cap * u[:, 0]) + self.jy.T @ (self.cap * u[:, 1])
-        x = xp - z @ np.linalg.solve(z.T @ self.q @ z, z.T @ (self.q @ xp + fixed))
+        zqz, zc = z.T @ self.q @ z, z.T @ (self.q @ xp + self.c)
+        zw, zy = self.jw @ z, self.jy @ z
+        y = -np.linalg.solve(zqz, zc + zw.T @ (self.cap * u[:, 0]) + zy.T @ (self.cap * u[:, 1]))
         solves = 1
-        if not self.slide.size:
-            return x, self.rows.multipliers(self.q @ x + self.c), solves
-        f0 = self.value(x)
-        for _ in range(NEWTON_MAX):
-            grad, r, uw, uy = self._slides(x)
-            # cap / r (I - u u') on (w, dy), mapped by the rows
-            k = self.cap / r
-            hw, hy, hc = k * (1 - uw * uw), k * (1 - uy * uy), -k * uw * uy
-            zw, zy = self.jw @ z, self.jy @ z
-            hess = (z.T @ self.q @ z + (zw.T * hw) @ zw + (zy.T * hy) @ zy
-                    + (zw.T * hc) @ zy + (zy.T * hc) @ zw)  # fmt: skip
-            step = -z @ np.linalg.solve(hess, z.T @ grad)
-            solves += 1
-            t, slope = 1.0, grad @ step
-            f1 = self.value(x + step)
-            while t > 1e-6 and f1 > f0 + 1e-4 * t * slope + 1e-15 * abs(f0):
-                t *= 0.5
-                f1 = self.value(x + t * step)
-            x, f0 = x + t * step, f1
-            if np.abs(t * step).max() <= NEWTON_STEP * max(np.abs(x).max(), 1e-300):
-                break
+        if self.slide.size:
+            w0, y0, cap = self.jw @ xp, self.jy @ xp, self.cap
+
+            def value(y):  # the restricted potential, less its constant at xp
+                return 0.5 * y @ zqz @ y + zc @ y + cap @ np.hypot(w0 + zw @ y, y0 + zy @ y)
+
+            f0 = value(y)
+            for _ in range(NEWTON_MAX):
+                vw, vy = w0 + zw @ y, y0 + zy @ y
+                r = np.maximum(np.hypot(vw, vy), SLIDE_FLOOR)
+                uw, uy = vw / r, vy / r
+                grad = zqz @ y + zc + zw.T @ (cap * uw) + zy.T @ (cap * uy)
+                # cap / r (I - u u') on (w, dy), mapped by the rows
+                k = cap / r
+                hw, hy, hc = k * (1 - uw * uw), k * (1 - uy * uy), -k * uw * uy
+                hess = (zqz + (zw.T * hw) @ zw + (zy.T * hy) @ zy
+                        + (zw.T * hc) @ zy + (zy.T * hc) @ zw)  # fmt: skip
+                step = -np.linalg.solve(hess, grad)
+                solves += 1
+                t, slope = 1.0, grad @ step
+                f1 = value(y + step)
+                while t > 1e-6 and f1 > f0 + 1e-4 * t * slope + 1e-15 * abs(f0):
+                    t *= 0.5
+                    f1 = value(y + t * step)
+                y, f0 = y + t * step, f1
+                x = xp + z @ y
+                if np.abs(z @ (t * step)).max() <= NEWTON_STEP * max(np.abs(x).max(), 1e-300):
+                    break
+        x = xp + z @ y
         return x, self.rows.multipliers(self._slides(x)[0]), solves
 
 

@@ -45,6 +45,19 @@ FORCE_REL = 1e-6  # of the largest torque or force
 CONVERGED = {"Solved", "AlmostSolved"}
 
 
+# the shapes of random programs: variables, floor contacts, walls, springs, dead zones,
+# equalities
+PROGRAMS = dict(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(2, 7),
+    nc=st.integers(0, 4),
+    nw=st.integers(0, 4),
+    ns=st.integers(0, 3),
+    nd=st.integers(0, 2),
+    ne=st.integers(0, 1),
+)
+
+
 def random_program(rng, n, nc, nw, ns, nd, ne) -> StepProblem:
     """A well-posed step program: positive definite H, dz = 0 strictly inside the
     walls (positive gaps), equalities E dz = 0 (so dz = 0 is feasible)."""
@@ -127,15 +140,7 @@ def assert_agree(p, ref, got):
 
 
 @settings(max_examples=25, deadline=None)
-@given(
-    seed=st.integers(0, 2**32 - 1),
-    n=st.integers(2, 7),
-    nc=st.integers(0, 4),
-    nw=st.integers(0, 4),
-    ns=st.integers(0, 3),
-    nd=st.integers(0, 2),
-    ne=st.integers(0, 1),
-)
+@given(**PROGRAMS)
 def test_the_reused_solver_agrees_with_a_new_one_on_random_programs(seed, n, nc, nw, ns, nd, ne):
     """A run of programs of one pattern, each a 20 % variation of the one before
     (as consecutive steps are): one solver build, then data updates, each solution
@@ -150,16 +155,7 @@ def test_the_reused_solver_agrees_with_a_new_one_on_random_programs(seed, n, nc,
 
 
 @settings(max_examples=25, deadline=None)
-@given(
-    seed=st.integers(0, 2**32 - 1),
-    n=st.integers(2, 7),
-    nc=st.integers(0, 4),
-    nw=st.integers(0, 4),
-    ns=st.integers(0, 3),
-    nd=st.integers(0, 2),
-    ne=st.integers(0, 1),
-    spread=st.sampled_from([0.01, 0.2]),
-)
+@given(**PROGRAMS, spread=st.sampled_from([0.01, 0.2]))
 def test_the_active_set_agrees_with_a_new_solver_on_random_programs(
     seed, n, nc, nw, ns, nd, ne, spread
 ):
