@@ -7,8 +7,12 @@ beyond it, a wall row is active or not. Given the modes, the program is smooth
 with linear equalities: sticking contacts and active wall rows become
 equalities, a yielding spring its constant force, a dead zone beyond its play a
 quadratic, a sliding contact the smooth cap |(w dx, dy)| term. That restricted
-program is solved by Newton's method, one small dense KKT solve per iteration
-(a quadratic program, no sliding contact: one solve).
+program is solved by Newton's method on the null space of the active rows (one
+SVD of them per program, then one small dense solve per iteration; a quadratic
+program, no sliding contact: one solve). Where the active rows are dependent
+(a module stuck by both floor contacts, an end stuck on a wall: static
+indeterminacy) the multipliers are not unique, and the fast path looks for a
+share of the load inside the cones (admissible) before it rejects one.
 
 The candidate is then VERIFIED against the full program's optimality
 conditions, evaluated from their definitions and not from the mode: every
@@ -273,8 +277,9 @@ def admissible(d: Dense, m: Mode, null: np.ndarray, nu: np.ndarray) -> np.ndarra
     (wall rows >= 0, sticking forces in their discs) where the active rows are
     dependent: a statically indeterminate load (floor and wall friction, two ends
     on one wall) is shared any way, and the minimum-norm share the KKT solve
-    returns may put a wall row below zero. Alternating projections between the
-    affine set {nu + null(a')} and the cones; nu itself when a' has no null space."""
+    returns may put a wall row below zero. Gauss-Newton on the violations of
+    slightly shrunk cones over nu + null(a') y; nu itself when a' has no null
+    space (the verification judges whatever it returns)."""
     ne, k = d.ev.size, int((m.floor == STUCK).sum())
     if not null.shape[1]:
         return nu
