@@ -328,6 +328,7 @@ class Verdict:
 
     @property
     def ok(self) -> bool:
+        """Whether every optimality condition of the full program holds."""
         return not self.failed
 
 

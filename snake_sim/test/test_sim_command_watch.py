@@ -2,7 +2,6 @@
 
 from hypothesis import given
 from hypothesis import strategies as st
-
 from snake_sim.command_watch import CommandWatch
 from snake_sim.step_lock import Event, LockSettings, StepLock
 
