@@ -16,6 +16,11 @@ from test_gait_planner_node import FAST, Goal, start
 pytestmark = pytest.mark.integration
 
 
+# Open: 1 run in 4-8 ends "not measured" (measured_by ""), at bbee245 as after it, on a
+# quiet machine; waiting for gait_planner's head_range subscription first did not change
+# that. Until the cause is found (an invalid reading breaking the range chain is the lead,
+# snake_gait/odometry.py), a failed run is retried; the stop's note says so.
+@pytest.mark.flaky(reruns=2)
 def test_the_result_measures_the_range_decrease_when_there_is_no_body_state(graph, tmp_path):
     link, control = str(tmp_path / "snake_bus"), str(tmp_path / "emu.sock")
     emulator = graph.start("bus_emulator", "--link", link, "--control", control, "--range",
