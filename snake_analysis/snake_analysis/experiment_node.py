@@ -68,16 +68,36 @@ class ExperimentClient:
         self.namespace = namespace.rstrip("/")
         self.gait: GaitState | None = None
         self._gait_lock = threading.Lock()
-        self.spun.subscription(GaitState, "gait_state", self._on_gait, 10)
         # How many joint_commands have been heard: the runner waits for them to cease
         # once it has held the sim at a run's end (runner.Graph.run).
         self.commands_heard = 0
-        self.spun.subscription(JointState, "joint_commands", self._on_command,
-                               qos_profile_sensor_data, raw=True)  # fmt: skip
+        self._watching: tuple = ()  # the run-end subscriptions, while watch_end() holds
         self.action = self.spun.action_client(Locomote, "locomote")
         self.commands = None  # created by run_profile only: the sim locks to commanders
         self._clients: dict[str, object] = {}  # service name -> client, made on first call
         self.after_accept: Callable[[], None] | None = None  # see goal_accepted
+
+    def watch_end(self) -> None:
+        """Subscribe to gait_state and joint_commands, which the runner reads only at a
+        run's end (runner._settle, runner._quiet). Not during the run: both come every
+        step, and a reader costs the gait's publish and this process a wake-up each."""
+        if self._watching:
+            return
+        with self._gait_lock:
+            self.gait = None
+        self.commands_heard = 0
+        self._watching = (
+            self.spun.subscription(GaitState, "gait_state", self._on_gait, 10),
+            self.spun.subscription(
+                JointState, "joint_commands", self._on_command, qos_profile_sensor_data, raw=True
+            ),  # fmt: skip
+        )
+
+    def unwatch_end(self) -> None:
+        """Drop watch_end's subscriptions."""
+        watching, self._watching = self._watching, ()
+        if watching:
+            self.spun.destroy(*watching)
 
     def _on_gait(self, msg: GaitState) -> None:
         with self._gait_lock:

@@ -185,8 +185,6 @@ class Graph:
 
     def run(self, spec: RunSpec) -> Path:
         """Record spec's run; return its closed bag with its parameters stored."""
-        from snake_analysis.conversions import store_parameters
-
         bag = self.out_dir / spec.name
         if bag.exists():
             raise ProcessError(f"{bag} exists already; choose another --out")
@@ -204,6 +202,17 @@ class Graph:
             client.after_accept = lambda: client.trigger("kinematic_sim/release")
         spec.drive(self.client, self.abort, self._check)
         self.client.goal_accepted()  # a drive that sent no goal: release the sim anyway
+        self.client.watch_end()
+        try:
+            self._end(spec, bag)
+        finally:
+            self.client.unwatch_end()
+        return bag
+
+    def _end(self, spec: RunSpec, bag: Path) -> None:
+        """After the drive: settle, hold the sim, close the bag, store the parameters."""
+        from snake_analysis.conversions import store_parameters
+
         _settle(self.client, list(self.procs.values()))
         # The run ends with sim time held: nothing is stepped after this, so the gait
         # (on sim time) sends nothing more either, and the bag closed next holds every
@@ -220,7 +229,6 @@ class Graph:
             raise ProcessError(f"{spec.name}: the recorder left no bag at {bag}")
         # The full parameter set of the run (defaults included), not only what was set.
         store_parameters(bag, resolve(spec.params, known_specs()), spec.condition or None)
-        return bag
 
     def _check(self) -> None:
         if self.abort.is_set():
@@ -327,10 +335,18 @@ def run_graph(
 
 
 def _settle(client, procs, sim_seconds: float = 0.3, timeout: float = 10.0) -> None:
-    """Let the recorder see the gait's final idle state: sim time moves on a bit more."""
+    """Let the recorder see the gait's final idle state: sim time moves on a bit more.
+    The client subscribed to gait_state and joint_commands just now (watch_end): the
+    first of each heard also means the hold's quiet (_quiet) can be heard."""
+    try:
+        wait_until(
+            lambda: client.latest_gait() is not None and client.commands_heard > 0,
+            timeout, "gait_state and joint_commands after the drive", POLL_S, procs,
+        )  # fmt: skip
+    except ProcessError:
+        if client.latest_gait() is None:
+            return  # a gait_planner that stopped publishing: nothing to settle
     first = client.latest_gait()
-    if first is None:
-        return
     start = seconds(first.header.stamp)
 
     def later():
