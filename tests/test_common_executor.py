@@ -144,3 +144,73 @@ def test_plain_and_coroutine_callbacks_all_run(context):
         spinner.join()
         executor.shutdown()
         node.destroy_node()
+
+
+def _spin_until(executor, done, timeout: float, what: str) -> None:
+    """Spin executor on this thread until done() (the condition, not a sleep)."""
+    import time
+
+    end = time.monotonic() + timeout
+    while not done():
+        assert time.monotonic() < end, f"timed out waiting for {what}"
+        executor.spin_once(timeout_sec=0.05)
+
+
+def test_the_kept_wait_set_serves_entities_made_and_destroyed_while_spinning(context):
+    """A subscription made in a callback is waited on from the next wait, one destroyed
+    is not (no callback after), and the waits in between use the kept wait set."""
+    node = rclpy.create_node("executor_cache", context=context)
+    executor = OneThreadExecutor(context=context)
+    executor.add_node(node)
+    got, late = [], []
+    subs = []
+    pub = node.create_publisher(String, "executor_cache", 10)
+
+    def make_subscription():
+        if not subs:
+            subs.append(node.create_subscription(String, "executor_cache", got.append, 10))
+
+    maker = node.create_timer(0.01, make_subscription)
+    try:
+        _spin_until(executor, lambda: subs and pub.get_subscription_count() == 1, 5.0, "the sub")
+        maker.cancel()
+        before = executor.cached_waits
+        for i in range(5):
+            pub.publish(String(data=str(i)))
+        _spin_until(executor, lambda: len(got) == 5, 5.0, "five messages")
+        assert [m.data for m in got] == ["0", "1", "2", "3", "4"]
+        assert executor.cached_waits > before  # the new subscription is in the kept set
+        node.destroy_subscription(subs[0])
+        node.create_subscription(String, "executor_cache_other", late.append, 10)
+        _spin_until(executor, lambda: pub.get_subscription_count() == 0, 5.0, "the destroy")
+        pub.publish(String(data="after"))
+        for _ in range(10):
+            executor.spin_once(timeout_sec=0.01)
+        assert len(got) == 5
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+
+
+def test_a_guard_condition_and_a_timeout_on_the_kept_wait_set(context):
+    """A node's guard condition triggered from another thread runs its callback; a
+    spin_once with nothing to do returns after its timeout."""
+    import time
+
+    node = rclpy.create_node("executor_guard", context=context)
+    executor = OneThreadExecutor(context=context)
+    executor.add_node(node)
+    fired = []
+    guard = node.create_guard_condition(lambda: fired.append(1))
+    try:
+        executor.spin_once(timeout_sec=0.01)  # builds the kept wait set
+        threading.Thread(target=guard.trigger).start()
+        _spin_until(executor, lambda: fired == [1], 5.0, "the guard's callback")
+        start = time.monotonic()
+        executor.spin_once(timeout_sec=0.2)
+        waited = time.monotonic() - start
+        assert 0.15 <= waited < 2.0
+        assert fired == [1] and executor.cached_waits > 0
+    finally:
+        executor.shutdown()
+        node.destroy_node()

@@ -12,23 +12,37 @@ different rclpy build degrades to the fallback instead of failing at import.
 - drop_clock_subscription(): the /clock subscription of use_sim_time, which the
   node that publishes /clock does not need (see there). Fallback: it stays.
 - OneThreadExecutor: run_node's executor, rclpy's SingleThreadedExecutor
-  without the wake-up it gives itself after every callback (see there); it
-  replaces Executor._make_handler and uses the executor's task list and work
-  tracker. Fallback: an rclpy whose executor lacks them gets rclpy's handler.
+  without the wake-up it gives itself after every callback, and with one wait
+  set kept across waits (snake_common.wait_cache) instead of one built per
+  wake-up (see there); it replaces Executor._make_handler and
+  _wait_for_ready_callbacks and uses the executor's task list, work tracker,
+  guard conditions and take functions. Fallback: an rclpy whose executor lacks
+  them gets rclpy's handler and rclpy's wait.
 """
 
 from __future__ import annotations
 
 import inspect
+import time
 from typing import Any
 
 from rclpy.client import Client
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.exceptions import InvalidHandle
+from rclpy.executors import (
+    ConditionReachedException,
+    ExternalShutdownException,
+    ShutdownException,
+    SingleThreadedExecutor,
+    TimeoutException,
+)
 from rclpy.guard_condition import GuardCondition
 from rclpy.service import Service
 from rclpy.subscription import Subscription
 from rclpy.task import Task
 from rclpy.timer import Timer
+from rclpy.utilities import timeout_sec_to_nsec
+
+from snake_common.wait_cache import WaitCache
 
 try:
     from rclpy._rclpy_pybind11 import RCLError
@@ -67,6 +81,9 @@ def drop_clock_subscription(node: Any) -> bool:
 
 # What OneThreadExecutor's handler uses of rclpy's Executor (rclpy 7.1).
 _EXECUTOR_INTERNALS = ("_make_handler", "_tasks", "_tasks_lock", "_work_tracker", "_is_shutdown")
+# What its kept wait set (snake_common.wait_cache) uses besides.
+_WAIT_INTERNALS = ("_guard", "_sigint_gc", "_context", "_take_subscription", "_take_timer",
+                   "_take_client", "_take_service", "_take_guard_condition", "_take_waitable")  # fmt: skip
 # Entities whose plain callbacks take the lean handler.
 _LEAN = (Subscription, Timer, Service, Client, GuardCondition)
 
@@ -95,6 +112,125 @@ class OneThreadExecutor(SingleThreadedExecutor):
         super().__init__(*args, **kwargs)
         self.lean = all(hasattr(self, name) for name in _EXECUTOR_INTERNALS)
         self.lean_handlers = 0  # handlers made without the self-wake (a test reads it)
+        self.cached = self.lean and all(hasattr(self, n) for n in _WAIT_INTERNALS)
+        self.cached_waits = 0  # waits on the kept wait set; the rest were rclpy's (tests)
+        self._cache: WaitCache | None = None
+        self._stale = True  # the nodes' entities may have changed since the cache
+
+    # Every create_* and destroy_* of a node calls wake(); add_node and remove_node
+    # trigger the guard themselves.
+    def wake(self) -> None:
+        self._stale = True
+        super().wake()
+
+    def add_node(self, node) -> bool:
+        self._stale = True
+        return super().add_node(node)
+
+    def remove_node(self, node) -> None:
+        self._stale = True
+        super().remove_node(node)
+
+    def shutdown(self, timeout_sec=None) -> bool:
+        done = super().shutdown(timeout_sec)
+        self._drop_cache()
+        return done
+
+    def _drop_cache(self) -> None:
+        cache, self._cache = self._cache, None
+        if cache is not None:
+            cache.release()
+
+    def _usable_cache(self) -> WaitCache | None:
+        """The kept wait set if this wait may use it (else rclpy's pass runs)."""
+        if self._stale or self._cache is None:
+            self._drop_cache()
+            self._stale = False
+            try:
+                self._cache = WaitCache.build(
+                    self.get_nodes(), (self._guard, self._sigint_gc), self._context
+                )
+            except InvalidHandle:
+                self._stale = True
+                return None
+        return self._cache if self._cache.usable(self.can_execute) else None
+
+    def _wait_for_ready_callbacks(self, timeout_sec=None, nodes=None, condition=lambda: False):
+        if not self.cached or nodes is not None:
+            yield from super()._wait_for_ready_callbacks(timeout_sec, nodes, condition)
+            return
+        seconds = getattr(timeout_sec, "timeout", timeout_sec)  # a TimeoutObject's
+        timeout_nsec = timeout_sec_to_nsec(seconds)
+        deadline = time.monotonic_ns() + timeout_nsec if timeout_nsec > 0 else None
+        yielded = False
+        while not yielded and not self._is_shutdown and not condition():
+            # As rclpy's pass: resume the tasks in progress before waiting for new work.
+            with self._tasks_lock:
+                tasks = list(self._tasks)
+            if tasks:
+                for task, entity, node in reversed(tasks):
+                    if not task.executing() and not task.done():
+                        yielded = True
+                        yield task, entity, node
+                with self._tasks_lock:
+                    self._tasks = [t for t in self._tasks if not (t[0].done() or t[0].cancelled())]
+            left = timeout_nsec if deadline is None else max(0, deadline - time.monotonic_ns())
+            cache = self._usable_cache()
+            if cache is None:  # (it yields the tasks again: resuming one twice is harmless)
+                yield from super()._wait_for_ready_callbacks(
+                    None if timeout_nsec < 0 else left / 1e9, None, condition
+                )
+                return
+            try:
+                with self._context.handle:
+                    cache.wait(left)
+            except InvalidHandle:  # an entity destroyed behind the cache: rclpy's pass
+                self._stale = True
+                continue
+            if self._is_shutdown:
+                raise ShutdownException()
+            if not self._context.ok():
+                raise ExternalShutdownException()
+            self.cached_waits += 1
+            for work in self._ready_work(cache):
+                yielded = True
+                yield work
+            if not yielded and (
+                timeout_nsec == 0 or (deadline and time.monotonic_ns() >= deadline)
+            ):
+                raise TimeoutException()
+        if self._is_shutdown:
+            raise ShutdownException()
+        if condition():
+            raise ConditionReachedException()
+
+    def _ready_work(self, cache: WaitCache):
+        """(handler, entity, node) of what the cache's last wait found ready, in rclpy's
+        order: waitables, timers, subscriptions, guard conditions, clients, services."""
+        ready = {k: cache.ready(k) for k in ("timer", "subscription", "client", "service")}
+        triggered = set(cache.wait_set.get_ready_entities("guard_condition"))
+        for g, _ in cache.guards:
+            if g.handle.pointer in triggered:
+                g._executor_triggered = True
+        waitables = [(w, n) for w, n in cache.waitables if w.is_ready(cache.wait_set)]
+        for w, node in waitables:
+            if w.callback_group.can_execute(w):
+                yield self._make_handler(w, node, self._take_waitable), w, node
+        for tmr, node in ready["timer"]:
+            if tmr.handle.is_timer_ready() and tmr.callback_group.can_execute(tmr):
+                yield self._make_handler(tmr, node, self._take_timer), tmr, node
+        for sub, node in ready["subscription"]:
+            if sub.callback_group.can_execute(sub):
+                yield self._make_handler(sub, node, self._take_subscription), sub, node
+        for gc, node in cache.guards:
+            if gc._executor_triggered and gc.callback_group.can_execute(gc):
+                yield self._make_handler(gc, node, self._take_guard_condition), gc, node
+        for cli, node in ready["client"]:
+            if cli.callback_group.can_execute(cli):
+                yield self._make_handler(cli, node, self._take_client), cli, node
+        for srv, node in ready["service"]:
+            if srv.callback_group.can_execute(srv):
+                yield self._make_handler(srv, node, self._take_service), srv, node
 
     def _make_handler(self, entity, node, take_from_wait_list):
         callback = getattr(entity, "callback", None)
