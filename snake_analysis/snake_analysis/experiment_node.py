@@ -90,7 +90,7 @@ class ExperimentClient:
             self.spun.subscription(GaitState, "gait_state", self._on_gait, 10),
             self.spun.subscription(
                 JointState, "joint_commands", self._on_command, qos_profile_sensor_data, raw=True
-            ),  # fmt: skip
+            ),
         )
 
     def unwatch_end(self) -> None:
