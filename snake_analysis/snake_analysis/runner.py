@@ -185,6 +185,8 @@ class Graph:
 
     def run(self, spec: RunSpec) -> Path:
         """Record spec's run; return its closed bag with its parameters stored."""
+        from snake_analysis.conversions import store_parameters
+
         bag = self.out_dir / spec.name
         if bag.exists():
             raise ProcessError(f"{bag} exists already; choose another --out")
@@ -202,25 +204,20 @@ class Graph:
             client.after_accept = lambda: client.trigger("kinematic_sim/release")
         spec.drive(self.client, self.abort, self._check)
         self.client.goal_accepted()  # a drive that sent no goal: release the sim anyway
-        self.client.watch_end()
+        client = self.client
+        client.watch_end()  # (before the processes stop: closing the graph closes the client)
         try:
-            self._end(spec, bag)
+            _settle(client, list(self.procs.values()))
+            # The run ends with sim time held: nothing is stepped after this, so the gait
+            # (on sim time) sends nothing more either, and the bag closed next holds every
+            # message of the run. Without it a reused graph's sim stepped on after the
+            # recorder's ~/stop (the recorder and any other consumer still acknowledge
+            # steps), and those messages were in no bag (docs/experiments.md, "Reused
+            # graphs").
+            client.trigger("kinematic_sim/hold")
+            _quiet(client, list(self.procs.values()))
         finally:
-            self.client.unwatch_end()
-        return bag
-
-    def _end(self, spec: RunSpec, bag: Path) -> None:
-        """After the drive: settle, hold the sim, close the bag, store the parameters."""
-        from snake_analysis.conversions import store_parameters
-
-        _settle(self.client, list(self.procs.values()))
-        # The run ends with sim time held: nothing is stepped after this, so the gait
-        # (on sim time) sends nothing more either, and the bag closed next holds every
-        # message of the run. Without it a reused graph's sim stepped on after the
-        # recorder's ~/stop (the recorder and any other consumer still acknowledge
-        # steps), and those messages were in no bag (docs/experiments.md, "Reused graphs").
-        self.client.trigger("kinematic_sim/hold")
-        _quiet(self.client, list(self.procs.values()))
+            client.unwatch_end()
         if self.reuse:
             self.client.trigger("recorder/stop")  # answers once the bag is closed
         else:
@@ -229,6 +226,7 @@ class Graph:
             raise ProcessError(f"{spec.name}: the recorder left no bag at {bag}")
         # The full parameter set of the run (defaults included), not only what was set.
         store_parameters(bag, resolve(spec.params, known_specs()), spec.condition or None)
+        return bag
 
     def _check(self) -> None:
         if self.abort.is_set():
