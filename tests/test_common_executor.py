@@ -1,6 +1,6 @@
 """OneThreadExecutor: rclpy's single-threaded executor without the wake-up it gives
 itself after each callback (one wait per callback instead of two) and with one wait
-set kept across waits (snake_common.wait_cache); the same callbacks run (plain and
+set kept across waits (rclpy_private.WaitCache); the same callbacks run (plain and
 coroutine, timers, subscriptions, services, guard conditions), entities made and
 destroyed while spinning included."""
 

@@ -77,6 +77,9 @@ PRIVATE = (
     "_executor_event",
     "_work_tracker",
     "_tasks_lock",
+    "_executor_triggered",
+    "_take_subscription",
+    "_sigint_gc",
 )
 
 

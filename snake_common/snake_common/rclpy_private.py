@@ -13,7 +13,7 @@ different rclpy build degrades to the fallback instead of failing at import.
   node that publishes /clock does not need (see there). Fallback: it stays.
 - OneThreadExecutor: run_node's executor, rclpy's SingleThreadedExecutor
   without the wake-up it gives itself after every callback, and with one wait
-  set kept across waits (snake_common.wait_cache) instead of one built per
+  set kept across waits (WaitCache, below) instead of one built per
   wake-up (see there); it replaces Executor._make_handler and
   _wait_for_ready_callbacks and uses the executor's task list, work tracker,
   guard conditions and take functions. Fallback: an rclpy whose executor lacks
@@ -22,10 +22,13 @@ different rclpy build degrades to the fallback instead of failing at import.
 
 from __future__ import annotations
 
+import contextlib
 import inspect
 import time
+from dataclasses import dataclass, field
 from typing import Any
 
+import rclpy.executors
 from rclpy.client import Client
 from rclpy.exceptions import InvalidHandle
 from rclpy.executors import (
@@ -41,8 +44,6 @@ from rclpy.subscription import Subscription
 from rclpy.task import Task
 from rclpy.timer import Timer
 from rclpy.utilities import timeout_sec_to_nsec
-
-from snake_common.wait_cache import WaitCache
 
 try:
     from rclpy._rclpy_pybind11 import RCLError
@@ -79,9 +80,123 @@ def drop_clock_subscription(node: Any) -> bool:
     return True
 
 
+# OneThreadExecutor's kept wait set. rclpy 7.1's Executor._wait_for_ready_callbacks
+# builds its wait set anew at every wake-up: it filters every entity of every node,
+# enters each handle's context, counts, allocates an rcl wait set, adds everything,
+# waits, then scans every entity of every node for the ready ones; in Python that is
+# ~40 entities' worth of work per message, most of a node's CPU where messages come
+# every step (docs/workspace.md, "The wait set"). WaitCache gathers once and keeps it
+# while nothing changes. It uses rclpy.executors._rclpy (the C extension's WaitSet),
+# the entities' handles and pointers, Waitable.add_to_wait_set / is_ready, and the
+# _executor_event and _executor_triggered flags.
+
+
+@dataclass
+class WaitCache:
+    """The entities of the executor's nodes and one rcl wait set holding them."""
+
+    nodes: list
+    subscriptions: list = field(default_factory=list)  # (entity, node), creation order
+    timers: list = field(default_factory=list)
+    clients: list = field(default_factory=list)
+    services: list = field(default_factory=list)
+    guards: list = field(default_factory=list)  # the nodes' guard conditions
+    waitables: list = field(default_factory=list)
+    wake_guards: list = field(default_factory=list)  # the executor's own two
+    by_pointer: dict = field(default_factory=dict)  # handle pointer -> (entity, node)
+    entities: list = field(default_factory=list)  # every entity whose flags gate a wait
+    wait_set: Any = None
+    _held: contextlib.ExitStack = field(default_factory=contextlib.ExitStack)
+
+    @classmethod
+    def build(cls, nodes, wake_guards, context) -> WaitCache:
+        """Gather the nodes' entities, enter their handles, allocate the wait set."""
+        c = cls(list(nodes), wake_guards=list(wake_guards))
+        try:
+            for node in c.nodes:
+                for kind, entities in (
+                    (c.subscriptions, node.subscriptions),
+                    (c.timers, node.timers),
+                    (c.clients, node.clients),
+                    (c.services, node.services),
+                    (c.guards, node.guards),
+                ):
+                    for e in entities:
+                        c._held.enter_context(e.handle)
+                        kind.append((e, node))
+                        c.by_pointer[e.handle.pointer] = (e, node)
+                for w in node.waitables:
+                    c._held.enter_context(w)
+                    c.waitables.append((w, node))
+            for g in c.wake_guards:
+                c._held.enter_context(g.handle)
+            c.entities = [e for kind in c._kinds() for e, _ in kind] + [w for w, _ in c.waitables]
+            events = sum(w.get_num_entities().num_events for w, _ in c.waitables)
+            counts = [len(k) for k in c._kinds()]
+            extra = [w.get_num_entities() for w, _ in c.waitables]
+            c.wait_set = rclpy.executors._rclpy.WaitSet(
+                counts[0] + sum(n.num_subscriptions for n in extra),
+                counts[4] + len(c.wake_guards) + sum(n.num_guard_conditions for n in extra),
+                counts[1] + sum(n.num_timers for n in extra),
+                counts[2] + sum(n.num_clients for n in extra),
+                counts[3] + sum(n.num_services for n in extra),
+                events,
+                context.handle,
+            )
+        except BaseException:
+            c.release()
+            raise
+        return c
+
+    def _kinds(self) -> tuple:
+        return self.subscriptions, self.timers, self.clients, self.services, self.guards
+
+    def usable(self, can_execute) -> bool:
+        """Whether every entity would be waited on now, as rclpy's pass would decide."""
+        for e in self.entities:
+            if not can_execute(e):
+                return False
+        return not any(g._executor_triggered for g, _ in self.guards)
+
+    def wait(self, timeout_nsec: int) -> None:
+        """Refill the wait set and wait (rcl_wait empties what is not ready)."""
+        ws = self.wait_set
+        ws.clear_entities()
+        for e, _ in self.subscriptions:
+            ws.add_subscription(e.handle)
+        for e, _ in self.clients:
+            ws.add_client(e.handle)
+        for e, _ in self.services:
+            ws.add_service(e.handle)
+        for e, _ in self.timers:
+            ws.add_timer(e.handle)
+        for e, _ in self.guards:
+            ws.add_guard_condition(e.handle)
+        for g in self.wake_guards:
+            ws.add_guard_condition(g.handle)
+        for w, _ in self.waitables:
+            w.add_to_wait_set(ws)
+        ws.wait(timeout_nsec)
+
+    def ready(self, kind: str) -> list:
+        """(entity, node) of the kind ('subscription', 'timer', ...) the wait found ready,
+        in the order they were added (the nodes' creation order, as rclpy's scan)."""
+        found = []
+        for pointer in self.wait_set.get_ready_entities(kind):
+            hit = self.by_pointer.get(pointer)
+            if hit is not None:
+                found.append(hit)
+        return found
+
+    def release(self) -> None:
+        """Leave the handles (a deferred destroy happens now) and the wait set."""
+        self.wait_set = None
+        self._held.close()
+
+
 # What OneThreadExecutor's handler uses of rclpy's Executor (rclpy 7.1).
 _EXECUTOR_INTERNALS = ("_make_handler", "_tasks", "_tasks_lock", "_work_tracker", "_is_shutdown")
-# What its kept wait set (snake_common.wait_cache) uses besides.
+# What its kept wait set (WaitCache) uses besides.
 _WAIT_INTERNALS = ("_guard", "_sigint_gc", "_context", "_take_subscription", "_take_timer",
                    "_take_client", "_take_service", "_take_guard_condition", "_take_waitable")  # fmt: skip
 # Entities whose plain callbacks take the lean handler.
