@@ -131,9 +131,9 @@ class WaitCache:
             for g in c.wake_guards:
                 c._held.enter_context(g.handle)
             c.entities = [e for kind in c._kinds() for e, _ in kind] + [w for w, _ in c.waitables]
-            events = sum(w.get_num_entities().num_events for w, _ in c.waitables)
             counts = [len(k) for k in c._kinds()]
             extra = [w.get_num_entities() for w, _ in c.waitables]
+            events = sum(n.num_events for n in extra)
             c.wait_set = rclpy.executors._rclpy.WaitSet(
                 counts[0] + sum(n.num_subscriptions for n in extra),
                 counts[4] + len(c.wake_guards) + sum(n.num_guard_conditions for n in extra),
