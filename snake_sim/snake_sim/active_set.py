@@ -459,21 +459,33 @@ class ActiveSet:
     def __call__(self, p: StepProblem) -> StepSolution:
         d = Dense.of(p)
         if self._mode is not None and self._sizes == d.sizes():
-            mode, solves = self._mode, 0
-            for attempt in range(CORRECTIONS + 1):
-                r = _Restricted.of(d, mode)
-                x, nu, k = r.solve(mode.u[r.slide])
-                solves += k
-                verdict = verify(d, mode, r, x, nu, solves)
-                if verdict.ok:
-                    self.hits += 1
-                    sol = verdict.solution
-                    self._mode = mode_of(d, x, _wall_multipliers(d, sol))
-                    return verdict.solution
-                if attempt < CORRECTIONS:
-                    self.corrections += 1
-                    mode = corrected(d, mode, x, verdict)
+            try:
+                sol = self._fast(d)
+            except np.linalg.LinAlgError:
+                # The restricted system's factorisation failed (a degenerate prediction,
+                # e.g. rows that vanish): a miss like any other, never an answer.
+                sol = None
+            if sol is not None:
+                return sol
         self.fallbacks += 1
         sol = self.fallback(p)
         self._mode, self._sizes = mode_of(d, sol.dz, _wall_multipliers(d, sol)), d.sizes()
         return sol
+
+    def _fast(self, d: Dense) -> StepSolution | None:
+        """The verified solution from the predicted modes (corrected at most
+        CORRECTIONS times), or None: the program goes to the fallback."""
+        mode, solves = self._mode, 0
+        for attempt in range(CORRECTIONS + 1):
+            r = _Restricted.of(d, mode)
+            x, nu, k = r.solve(mode.u[r.slide])
+            solves += k
+            verdict = verify(d, mode, r, x, nu, solves)
+            if verdict.ok:
+                self.hits += 1
+                self._mode = mode_of(d, x, _wall_multipliers(d, verdict.solution))
+                return verdict.solution
+            if attempt < CORRECTIONS:
+                self.corrections += 1
+                mode = corrected(d, mode, x, verdict)
+        return None

@@ -17,6 +17,7 @@ import numpy as np
 
 from snake_sim import chain, quasistatic, tube
 from snake_sim.quasistatic import Rows, StepProblem
+from snake_sim.settings import WallFriction
 
 GRAVITY = 9.80665
 REST_TOL = 1e-9  # m per step: a contact that moved less is at rest (solver accuracy ~1e-11)
@@ -36,6 +37,7 @@ class Memory:
     wall_speed: np.ndarray
     wall_back: np.ndarray
     lateral: np.ndarray  # (N,) lateral wall force per module (the tube's wedge, lagged)
+    wall_force: np.ndarray  # (2N,) normal force per body end (lagged wall friction's normal)
 
     @classmethod
     def fresh(cls, n: int) -> Memory:
@@ -43,7 +45,17 @@ class Memory:
         z = 4 * n - 1  # maximal coordinates of the step (coupled.step)
         rest = np.ones(2 * n, bool)
         zero = np.zeros(2 * n)
-        return cls(np.zeros(z), rest, zero, ~rest, rest.copy(), zero.copy(), ~rest, np.zeros(n))
+        return cls(
+            np.zeros(z),
+            rest,
+            zero,
+            ~rest,
+            rest.copy(),
+            zero.copy(),
+            ~rest,
+            np.zeros(n),
+            zero.copy(),
+        )
 
 
 @dataclass
@@ -183,21 +195,24 @@ def step(
     floor_mu = _coefficient(law, memory.floor_rest, memory.floor_speed)  # -x scale: in the cone
 
     side = np.where(end_y >= 0.0, 1.0, -1.0)
-    wall_mu = _coefficient(law, memory.wall_rest, memory.wall_speed, memory.wall_back)
-    wall_mu = wall_mu + np.where(memory.wall_rest, 0.0, visc * memory.wall_speed)
-    wall_mu = wall_mu / wall_cos  # friction on the wall normal lambda / cos(beta)
+    lagged = cfg.wall_friction == WallFriction.LAGGED
+    # lagged: the walls' Coulomb friction on the last step's normal force, as a known-
+    # normal disc term (its -x scale in the cone, as the floor's); relaxed: Anitescu's cone
+    wall_mu = _wall_coefficient(law, memory.wall_rest, memory.wall_speed,
+                                None if lagged else memory.wall_back, visc, wall_cos)  # fmt: skip
 
     j = np.arange(nq)
     bend = Rows(np.tile(j, 2), np.concatenate((3 * j + 5, 3 * j + 2)),
                 np.repeat([1.0, -1.0], nq), nq)  # fmt: skip
     stretch = Rows(j, 3 * n + j, np.ones(nq), nq)
     joints = _joints(theta, ell, n)
+    floor_cap = floor_mu * floor_normal
     problem = StepProblem(
         hessian=hessian,
         gradient=gradient,
         floor_jx=fx,
         floor_jy=floor_jy,
-        floor_cap=floor_mu * floor_normal,
+        floor_cap=floor_cap,
         floor_back=np.full(2 * n, law.backward_scale),
         wall_normal=ey.scaled(side),
         wall_tangent=ex,
@@ -210,7 +225,9 @@ def step(
         eq_rows=joints,
         eq_value=np.zeros(2 * nq),
     )
-    creep = _creep(problem, law, fx, fy, floor_mu * floor_normal, dt)
+    if lagged:
+        _lag_walls(problem, ex, wall_mu * memory.wall_force, law.backward_scale)
+    creep = _creep(problem, law, fx, fy, floor_cap, dt)
     rigid = cfg.linear_stiffness <= 0
     if rigid:
         problem.eq_rows = joints.stacked(stretch)
@@ -231,15 +248,18 @@ def step(
         floor_v = np.hypot(fx.dot(sol.dz), floor_jy.dot(sol.dz)) / dt
         wall_v = np.abs(ex.dot(sol.dz)) / dt
         new_floor = _coefficient(law, floor_v * dt <= REST_TOL, floor_v)
-        new_wall = _coefficient(law, wall_v * dt <= REST_TOL, wall_v, memory.wall_back)
-        new_wall = (new_wall + np.where(wall_v * dt <= REST_TOL, 0.0, visc * wall_v)) / wall_cos
+        new_wall = _wall_coefficient(law, wall_v * dt <= REST_TOL, wall_v,
+                                     None if lagged else memory.wall_back, visc, wall_cos)  # fmt: skip
         change = max(np.abs(new_floor - floor_mu).max(), np.abs(new_wall - wall_mu).max())
         if change <= 1e-6 * max(law.mu_static, law.mu_coulomb):
             break
         floor_mu, wall_mu = new_floor, new_wall
-        problem.floor_cap = floor_mu * floor_normal
-        problem.wall_mu = wall_mu
-        _creep(problem, law, fx, fy, problem.floor_cap, dt, creep)
+        floor_cap = floor_mu * floor_normal
+        if lagged:
+            problem.floor_cap = np.concatenate((floor_cap, wall_mu * memory.wall_force))
+        else:
+            problem.floor_cap, problem.wall_mu = floor_cap, wall_mu
+        _creep(problem, law, fx, fy, floor_cap, dt, creep)
         sol = solve(problem)
         iterations, solves, fast = iterations + sol.iterations, solves + 1, fast + sol.fast_path
     dzm = sol.dz
@@ -253,10 +273,11 @@ def step(
         wall_normal = lateral / wall_cos
     else:
         _, wall_normal = pipe.normal_forces(weight, lateral)
-    wall_fx = sol.wall_friction
+    floor_force = sol.floor_force[: 2 * n]
+    wall_fx = sol.floor_force[2 * n :, 0] if lagged else sol.wall_friction
     floor_dx = fx.dot(dzm)
     # the viscous part of the floor friction lives in the quadratic term, not a multiplier
-    floor_fx = sol.floor_force[:, 0] - visc * floor_normal * floor_dx / dt
+    floor_fx = floor_force[:, 0] - visc * floor_normal * floor_dx / dt
     if creep is not None:  # the floor's dry friction is the creep springs' force
         floor_fx = floor_fx + sol.spring_force[nq : nq + 2 * n]
     friction_x = floor_fx.reshape(n, 2).sum(axis=1) + wall_fx.reshape(n, 2).sum(axis=1)
@@ -271,6 +292,7 @@ def step(
         wall_speed=np.abs(wall_dx) / dt,
         wall_back=wall_dx < -REST_TOL,
         lateral=lateral,
+        wall_force=lam,
     )
     return Coupled(
         dz=dz,
@@ -299,6 +321,26 @@ def _coefficient(law, rest, speed, back=None):
     return mu * np.where(back & ~rest, law.backward_scale, 1.0)
 
 
+def _wall_coefficient(law, rest, speed, back, visc, wall_cos):
+    """The walls' friction coefficient on lambda: the contact memory's, the viscous part
+    at the last speed, over cos(beta) (the wall's normal is lambda / cos(beta))."""
+    mu = _coefficient(law, rest, speed, back) + np.where(rest, 0.0, visc * speed)
+    return mu / wall_cos
+
+
+def _lag_walls(problem: StepProblem, ex: Rows, cap: np.ndarray, back: float) -> None:
+    """Wall friction as known-normal Coulomb terms (docs/sim.md, "Wall friction"): each
+    body end's tangential motion ex dz in a disc term of capacity cap (its mu times the
+    last step's normal force) after the floor's, and the walls' cone without friction."""
+    n = problem.gradient.size
+    jx, jy = Rows.of(problem.floor_jx, n), Rows.of(problem.floor_jy, n)
+    problem.floor_jx = jx.stacked(ex)
+    problem.floor_jy = jy.stacked(Rows(np.zeros(0, int), np.zeros(0, int), np.zeros(0), ex.count))
+    problem.floor_cap = np.concatenate((problem.floor_cap, cap))
+    problem.floor_back = np.concatenate((problem.floor_back, np.full(ex.count, back)))
+    problem.wall_mu = np.zeros_like(problem.wall_mu)
+
+
 def _creep(problem: StepProblem, law, fx: Rows, fy: Rows, cap: np.ndarray, dt: float,
            servos: tuple | None = None) -> tuple | None:  # fmt: skip
     """The creep regime (docs/sim.md, "Creep"): with a creep width w > 0 every floor
@@ -318,5 +360,5 @@ def _creep(problem: StepProblem, law, fx: Rows, fy: Rows, cap: np.ndarray, dt: f
     problem.spring_offset = np.concatenate((offset, np.zeros(both.size)))
     problem.spring_stiffness = np.concatenate((stiffness, both / (law.creep_width * dt)))
     problem.spring_limit = np.concatenate((limit, both))
-    problem.floor_cap = np.zeros_like(cap)
+    problem.floor_cap = np.concatenate((np.zeros_like(cap), problem.floor_cap[cap.size :]))
     return servos

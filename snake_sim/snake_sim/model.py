@@ -51,6 +51,7 @@ class SimConfig:
     solver: str = table_default(SIM, "sim.solver")  # step_solvers.Backend
     linear_stiffness: float = table_default(SIM, "sim.linear_stiffness")  # N/m, 0 = rigid
     linear_backlash: float = table_default(SIM, "sim.linear_backlash")  # m, total play
+    wall_friction: str = table_default(SIM, "sim.wall_friction")  # settings.WallFriction
 
     @classmethod
     def from_params(cls, overrides: dict | None = None) -> SimConfig:
@@ -98,6 +99,7 @@ class SimConfig:
             solver=v["sim.solver"],
             linear_stiffness=v["sim.linear_stiffness"],
             linear_backlash=v["sim.linear_backlash"],
+            wall_friction=v["sim.wall_friction"],
         )
 
     @property

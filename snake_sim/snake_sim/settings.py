@@ -24,6 +24,13 @@ class Mode(StrEnum):
         return self
 
 
+class WallFriction(StrEnum):
+    """sim.wall_friction: how the coupled step's wall contacts take friction."""
+
+    RELAXED = "relaxed"  # Anitescu's cone: a sliding contact lifts off by mu per slip
+    LAGGED = "lagged"  # exact Coulomb disc on the last step's normal force
+
+
 class Statics(StrEnum):
     """sim.statics: how a step's forces and motion are found."""
 
@@ -137,6 +144,15 @@ SIM = (
         "lagged wedge; roll = each support section rolls on its two lower corners about the "
         "pipe axis, gravity restoring (docs/sim.md, Roll in the tube)",
         choices=names(TubeModel),
+    ),
+    ParamSpec(
+        "sim.wall_friction",
+        WallFriction.RELAXED.value,
+        "coupled statics: relaxed = Anitescu's cone (a sliding wall contact moves off the "
+        "wall by mu times its slip per step, which makes a slipping anchor's slide depend "
+        "on the step); lagged = exact Coulomb on the last step's wall normal force "
+        "(docs/sim.md, Wall friction)",
+        choices=names(WallFriction),
     ),
     ParamSpec(
         "sim.solver",
