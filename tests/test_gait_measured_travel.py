@@ -18,10 +18,11 @@ pytestmark = pytest.mark.integration
 
 # Open: 1 run in 4-8 ends "not measured" (measured_by ""), at bbee245 as after it, on a
 # quiet machine; waiting for gait_planner's head_range subscription first did not change
-# that. bus_driver sends no invalid reading here, so the range chain is not broken; the
-# lead is a goal (and its cycle 1) starting before gait_planner has received any reading
-# (snake_gait/odometry.py, start() without a range). Until the cause is confirmed, a
-# failed run is retried; the stop's note says so.
+# that. bus_driver sends no invalid reading here, so the range chain is not broken. Not
+# the start either: logged in 8 runs (2026-12-24, none failed), the goal began before
+# gait_planner had any reading in 5, but cycle 1, where travel is measured from, began
+# with 5 readings in every run. Until the cause is found, a failed run is retried; the
+# stop's note says so.
 @pytest.mark.flaky(reruns=2)
 def test_the_result_measures_the_range_decrease_when_there_is_no_body_state(graph, tmp_path):
     link, control = str(tmp_path / "snake_bus"), str(tmp_path / "emu.sock")
