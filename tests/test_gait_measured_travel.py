@@ -19,7 +19,7 @@ pytestmark = pytest.mark.integration
 # Open: 1 run in 4-8 ends "not measured" (measured_by ""), at bbee245 as after it, on a
 # quiet machine; waiting for gait_planner's head_range subscription first did not change
 # that. bus_driver sends no invalid reading here, so the range chain is not broken. Not
-# the start either: logged in 8 runs (2026-12-24, none failed), the goal began before
+# the start either: logged in 8 runs (2026-12-23, none failed), the goal began before
 # gait_planner had any reading in 5, but cycle 1, where travel is measured from, began
 # with 5 readings in every run. Until the cause is found, a failed run is retried; the
 # stop's note says so.
