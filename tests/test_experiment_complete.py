@@ -66,7 +66,7 @@ class Probe:
     def __init__(self, graph):
         self.seen: dict[str, list[tuple[int, str, bytes]]] = {t: [] for t in TOPICS}
         self.lock = threading.Lock()
-        # As the recorder: no report before every topic has met its publisher.
+        # As the recorder: no report before a message of every topic has come.
         self.session = RecordingSession(False, STEP_TOPICS, required=tuple(TOPICS))
         for topic in TOPICS:
             ones = 0 if topic == "/diagnostics" else 1
@@ -85,9 +85,6 @@ class Probe:
     def _on(self, topic, data, info):
         with self.lock:
             self.seen[topic].append((info["publication_sequence_number"], topic, data))
-            for t, sub in self.subs.items():
-                record = self.session.topics[t]
-                record.matched = record.matched or sub.get_publisher_count() > 0
             self.session.receive(topic, data, info, 0)
             acked = self.session.acknowledge() if topic in STEP_TOPICS else None
         if acked is not None:

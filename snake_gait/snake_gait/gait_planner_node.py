@@ -41,8 +41,8 @@ from snake_gait.odometry import NOT_MEASURED, HeadOdometry
 from snake_gait.params import ALL_SPECS
 from snake_gait.plan import GaitPlan, build_plan
 from snake_gait.sequencer import ABORTED, CANCELED, RUNNING, SUCCEEDED, Sequencer, Sequencing
-from snake_gait.stream import CommandStream, GoalProgress, goal_pattern
-from snake_gait.ticks import TickSchedule
+from snake_gait.stream import CommandStream, GoalProgress, Tick, goal_pattern
+from snake_gait.ticks import StartHold, TickSchedule
 from snake_msgs.action import Locomote
 from snake_msgs.msg import BodyState, GaitState
 
@@ -62,6 +62,7 @@ class GaitPlannerNode(Node):
         self._stream = CommandStream()  # its plan is set once the parameters are read
         self._timer = None
         self._ticks: TickSchedule | None = None  # on sim time: the stream's ticks
+        self._start = StartHold()  # on sim time: whether time still stands at its start
         # Decided once: a stream on sim time has no timer to retime, and the other way round.
         self._sim_time = bool(self.get_parameter("use_sim_time").value)
         self._changed: Future | None = None  # what a goal's execute coroutine awaits
@@ -232,18 +233,27 @@ class GaitPlannerNode(Node):
     def _on_clock(self, msg: Clock) -> None:
         at = Time.from_msg(msg.clock)
         self.get_clock().set_ros_time_override(at)  # what rclpy.time_source would do
+        holding = self._start.holding(at.nanoseconds)
         if self._ticks.step(at.nanoseconds):
             self._tick(at)
+        elif holding:
+            # Until time moves, every /clock (the sim repeats it while it waits) is
+            # answered, so a subscriber that waits to hear us before time starts does.
+            start = self._stream.at_start()
+            if start is not None:
+                self._publish(start, at.to_msg())
 
     def _tick(self, at: Time | None = None) -> None:
         """One command of the stream, at the node clock's now or at sim time `at`."""
         at = self.get_clock().now() if at is None else at
-        stamp = at.to_msg()
         tick = self._stream.tick(at.nanoseconds)
         if tick.cycle_one_started:
             self._odometry_now().start()
         if tick.changed:
             self._notify()
+        self._publish(tick, at.to_msg())
+
+    def _publish(self, tick: Tick, stamp) -> None:
         plan = tick.plan
         self._commands.publish(conversions.joint_command(plan.joint_names, tick.q, tick.qd, stamp))
         if tick.state is not None:

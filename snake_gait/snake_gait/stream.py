@@ -19,6 +19,7 @@ the stream returns.
   phase or anchor curve changes (StateThrottle).
 - reset: a new run as a fresh node would start it, holding straight, latched
   (the simulator still reports the last run's pose until it has reset too).
+- at_start: the hold and the idle state, sent while sim time waits at its start.
 """
 
 from __future__ import annotations
@@ -97,6 +98,11 @@ class GaitStateFields:
     anchored: tuple[bool, ...]
 
 
+def idle_state(plan: GaitPlan) -> GaitStateFields:
+    """gait_state while no goal runs."""
+    return GaitStateFields("", 0, PHASE_IDLE, 0.0, (False,) * plan.geometry.module_count)
+
+
 @dataclass(frozen=True)
 class Tick:
     """What one tick of the stream commands and reports."""
@@ -168,7 +174,7 @@ class CommandStream:
         if self.run is None:
             plan = self.plan
             q, qd = self.hold, np.zeros_like(self.hold)
-            fields = GaitStateFields("", 0, PHASE_IDLE, 0.0, (False,) * plan.geometry.module_count)
+            fields = idle_state(plan)
         else:
             plan = run.plan
             q, qd = step.q, step.qd
@@ -179,6 +185,18 @@ class CommandStream:
         key = (fields.pattern, fields.cycle, fields.phase, plan.anchor_curve)
         state = fields if self.throttle.due(key, now) else None
         return Tick(q, qd, plan, state, cycle_one, changed)
+
+    def at_start(self) -> Tick | None:
+        """What to send while sim time stands at its start, before the first tick: the
+        hold and the idle state, so that every subscriber has heard this node before time
+        moves (a subscriber waits for that: snake_record.session). Nothing is stepped or
+        throttled. None while the hold does not follow the measured joints yet."""
+        plan = self.plan
+        if not self.latched and (self.measured is None or not np.all(np.isfinite(self.measured))):
+            return None
+        q = np.clip(self.hold, plan.lower, plan.upper)
+        fields = idle_state(plan)
+        return Tick(q, np.zeros_like(q), plan, fields, False, False)
 
     def stop(self, now_ns: int) -> tuple[bool, str]:
         """The stop service: abort a running goal where it is now, hold, latch.

@@ -11,6 +11,9 @@ One difference: a jump of several periods that lands exactly on the grid ticks
 once here, where rcl's timer is due again at once and ticks twice at the same
 time. A jump back starts the period again from there. Integer nanoseconds, as
 rcl counts them.
+
+StartHold says whether the time is still the first one the node saw: there
+gait_planner answers every /clock with its hold and idle state (docs/gait_planner.md).
 """
 
 from __future__ import annotations
@@ -43,3 +46,28 @@ class TickSchedule:
         # the first grid point after now
         self.next_ns = now_ns + self.period_ns - (now_ns - self.start_ns) % self.period_ns
         return True
+
+
+class StartHold:
+    """Whether sim time still stands where the node first saw it.
+
+    The simulator holds its time at the start until its graph is ready (its consumers
+    have heard every topic, sim.hold_until_release), repeating /clock meanwhile. Once
+    the time has moved the start is over for good: a later hold (a run's end, a reset)
+    is not a start.
+    """
+
+    def __init__(self):
+        self._at: int | None = None  # ns: the first time seen
+        self.over = False
+
+    def holding(self, now_ns: int) -> bool:
+        """Whether now_ns is still the first time seen (call it on every /clock)."""
+        if self.over:
+            return False
+        now_ns = int(now_ns)
+        if self._at is None:
+            self._at = now_ns
+        elif now_ns != self._at:
+            self.over = True
+        return not self.over

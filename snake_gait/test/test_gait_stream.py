@@ -87,6 +87,35 @@ def test_before_the_first_goal_the_hold_follows_fully_measured_joints_within_lim
     np.testing.assert_array_equal(s.tick(ns(0.2)).q, PLAN.upper)
 
 
+def test_at_start_sends_the_measured_hold_and_the_idle_state_unthrottled():
+    s = stream()
+    assert s.at_start() is None  # no measured pose yet: nothing a command could hold
+    partial = inside()
+    partial[0] = math.nan
+    s.on_measured(partial)
+    assert s.at_start() is None
+    q = inside()
+    s.on_measured(q)
+    for _ in range(3):  # every repeat of the start's /clock, whatever the throttle
+        tick = s.at_start()
+        np.testing.assert_array_equal(tick.q, q)
+        np.testing.assert_array_equal(tick.qd, 0.0)
+        assert tick.state.pattern == "" and tick.state.phase == 0 and tick.state.cycle == 0
+        assert not tick.changed and not tick.cycle_one_started
+    # It steps nothing: a goal begun at the start runs from the same hold.
+    start(s, 0.0)
+    np.testing.assert_array_equal(s.at_start().q, q)
+    assert s.running
+    # The first tick is unaffected: its state is due as it would be without them.
+    assert s.tick(ns(0.01)).state is not None
+
+
+def test_at_start_of_a_latched_stream_sends_its_hold_without_a_measurement():
+    s = stream()
+    s.stop(ns(0.0))
+    np.testing.assert_array_equal(s.at_start().q, s.hold)
+
+
 def test_a_goal_latches_the_hold_and_its_end_hands_its_last_pose_back():
     s = stream()
     s.on_measured(PLAN.start.copy())

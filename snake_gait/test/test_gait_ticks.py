@@ -3,7 +3,7 @@
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-from snake_gait.ticks import TickSchedule
+from snake_gait.ticks import StartHold, TickSchedule
 
 P = 10_000_000  # 100 Hz in ns
 
@@ -59,3 +59,19 @@ def test_a_tick_is_due_exactly_when_a_grid_point_passed_since_the_last(start, pe
         assert s.step(now) is expected, (now, last_tick)
         if expected:
             last_tick = now
+
+
+def test_the_start_holds_while_the_first_time_repeats_and_is_over_once_it_moves():
+    h = StartHold()
+    assert h.holding(5 * P) and h.holding(5 * P) and h.holding(5 * P)
+    assert not h.holding(6 * P)
+    # over for good: a later hold (a run's end, a reset) is no start
+    assert not h.holding(6 * P) and not h.holding(5 * P) and h.over
+
+
+@given(st.lists(st.integers(0, 10**12), min_size=1, max_size=30))
+def test_the_start_holds_exactly_for_the_leading_repeats_of_the_first_time(times):
+    h = StartHold()
+    got = [h.holding(t) for t in times]
+    lead = next((i for i, t in enumerate(times) if t != times[0]), len(times))
+    assert got == [True] * lead + [False] * (len(times) - lead)

@@ -218,9 +218,6 @@ class RecorderNode(Node):
         for topic, types in self.get_topic_names_and_types():
             if topic in self._subs:
                 self._check_publishers(topic)
-                record = self.session.topics[topic]
-                if not record.matched:
-                    record.matched = self._subs[topic].get_publisher_count() > 0
                 continue
             if topic in self._skipped or not self.selection.wants(topic):
                 continue

@@ -61,7 +61,12 @@ class TopicRecord:
     lost_events: int = 0  # the middleware's message_lost events
     write_lost: int = 0  # taken, but the bag could not store it
     latest_stamp: int | None = None  # ns, step topics only
-    matched: bool = False  # the subscription has met a publisher
+    # A message has come, so its publisher has met this subscription. That the
+    # subscription has met a publisher (get_publisher_count) is not enough: discovery is
+    # not symmetric, each side learns of the other from the other's announcement, and a
+    # publisher that has not met the subscription yet sends past it (a CI run's probe
+    # missed the first two gait_state that way).
+    heard: bool = False
 
     @property
     def lost(self) -> int:
@@ -82,8 +87,8 @@ class RecordingSession:
     ):
         self.sim_time = sim_time  # log time is sim time: wait for /clock before writing
         self.step_topics = tuple(step_topics)
-        # Topics named explicitly: no step is acknowledged before each has a publisher
-        # matched, so a simulator starts its time only when all of them are recorded.
+        # Topics named explicitly: no step is acknowledged before a message of each has
+        # come, so a simulator starts its time only when all of them are recorded.
         self.required = tuple(required)
         self.max_before_clock = max_before_clock
         self.state = State.STOPPED
@@ -92,7 +97,7 @@ class RecordingSession:
         self.not_recorded = 0  # received while paused or stopped: on purpose, not lost
         self.before_clock: list[Write] = []
         self._acked: int | None = None
-        self._complete = not self.required  # every required topic has met its publisher
+        self._complete = not self.required  # a message of every required topic has come
 
     # topics ---------------------------------------------------------------------------
     def add(self, topic: str, record: TopicRecord) -> TopicRecord:
@@ -126,6 +131,7 @@ class RecordingSession:
         /clock), else the wall time, used when the middleware gives no receive time.
         """
         record = self.topics[topic]
+        record.heard = True
         sequence = info.get("publication_sequence_number") or 0
         if record.publishers == 1 and sequence:
             record.gaps.observe(sequence)
@@ -166,9 +172,9 @@ class RecordingSession:
         if not self.step_topics:
             return None
         if not self._complete:
-            if not all(t in self.topics and self.topics[t].matched for t in self.required):
+            if not all(t in self.topics and self.topics[t].heard for t in self.required):
                 return None
-            # Every named topic is met now: count only what came from here on, so the
+            # Every named topic is heard now: count only what came from here on, so the
             # first acknowledgement covers messages that every subscription could see.
             self._complete = True
             for topic in self.step_topics:

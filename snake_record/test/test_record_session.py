@@ -151,17 +151,20 @@ def test_steps_are_acknowledged_while_not_recording(state):
     assert s.acknowledge() == 10**9
 
 
-def test_no_step_is_acknowledged_before_every_named_topic_has_a_publisher():
+def test_no_step_is_acknowledged_before_a_message_of_every_named_topic_has_come():
     s = RecordingSession(True, ("/clock",), required=("/clock", "/cmd"))
-    s.add("/clock", TopicRecord("rosgraph_msgs/msg/Clock", publishers=1, matched=True))
+    s.add("/clock", TopicRecord("rosgraph_msgs/msg/Clock", publishers=1))
     s.started()
     s.receive("/clock", cdr(0, 0), info(1), 0)
     assert s.acknowledge() is None  # /cmd not subscribed
-    s.add("/cmd", TopicRecord("sensor_msgs/msg/JointState"))
-    assert s.acknowledge() is None  # subscribed, no publisher met yet
-    s.topics["/cmd"].matched = True
-    assert s.acknowledge() is None  # the /clock before that is forgotten: it may predate /cmd
+    s.add("/cmd", TopicRecord("sensor_msgs/msg/JointState", publishers=1))
     s.receive("/clock", cdr(0, 0), info(2), 0)
+    # Subscribed, and its publisher may be met (that count is not consulted): the
+    # publisher need not have met us, so nothing says its next message reaches us.
+    assert s.acknowledge() is None
+    s.receive("/cmd", cdr(0, 0), info(1), 0)
+    assert s.acknowledge() is None  # the /clock before that is forgotten: it may predate /cmd
+    s.receive("/clock", cdr(0, 0), info(3), 0)
     assert s.acknowledge() == 0
 
 
