@@ -115,6 +115,8 @@ def main() -> None:
             ax.plot(slopes, 1e3 * np.array(disp), "o-", label=f"{v:g} V")
         ax.set_xlabel("pipe slope [deg]")
         ax.set_ylabel("rear anchor displacement in push [mm]")
+        # from the elastic give (33 um) to a slide down the pipe (metres), on one axis
+        ax.set_yscale("symlog", linthresh=0.1)
         ax.grid(True, alpha=0.3)
         ax.legend()
         fig.tight_layout()

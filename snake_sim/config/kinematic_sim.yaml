@@ -22,7 +22,7 @@
       servo_band: 0.05  # servo position error at which it reaches its stall torque (proportional band) [rad]
       statics: "coupled"  # coupled: one convex program per step (joints, floor and walls together, friction in the joint torques); decoupled: the v1 lateral-then-axial pair (rigid limit)
       tube_model: "wedge"  # circular tube, coupled statics: wedge = v1's fixed-height side contact with the lagged wedge; roll = each support section rolls on its two lower corners about the pipe axis, gravity restoring (docs/sim.md, Roll in the tube)
-      wall_friction: "relaxed"  # coupled statics: relaxed = Anitescu's cone (a sliding wall contact moves off the wall by mu times its slip per step, which makes a slipping anchor's slide depend on the step); lagged = exact Coulomb on the last step's wall normal force (docs/sim.md, Wall friction)
+      wall_friction: "lagged"  # coupled statics: relaxed = Anitescu's cone (a sliding wall contact moves off the wall by mu times its slip per step, which makes a slipping anchor's slide depend on the step); lagged = exact Coulomb on the last step's wall normal force (docs/sim.md, Wall friction)
       solver: "clarabel_reuse"  # backend of the coupled step's program (docs/sim.md Numerics): clarabel_reuse: one Clarabel solver per sparsity pattern, its data updated each step; clarabel: a new Clarabel solver per program (the reference)
       linear_stiffness: 0.0  # axial stiffness of a linear joint beyond its play (gear train, lead-screw nut, mount); 0 = rigid (default: no measured value; 2e4 is an engineering estimate) [N/m]
       linear_backlash: 0.0  # total axial play of a compliant linear joint (L12 datasheet: 0.00025, 0.25 mm mechanical backlash; default 0, see docs/sim.md Joints) [m]

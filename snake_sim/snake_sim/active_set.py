@@ -63,7 +63,8 @@ STUCK, FORWARD, BACKWARD, FREE = 0, 1, -1, 2  # FREE: cap ~ 0, no friction at al
 
 @dataclass
 class Dense:
-    """The program's matrices as dense arrays (n columns each)."""
+    """The program's matrices as dense arrays (n columns each). The line terms are
+    floor contacts here, after the floor's, with no y row (nf: the floor's count)."""
 
     h: np.ndarray
     g: np.ndarray
@@ -87,6 +88,7 @@ class Dense:
     dh: np.ndarray  # half play
     ea: np.ndarray
     ev: np.ndarray
+    nf: int
 
     @classmethod
     def of(cls, p: StepProblem) -> Dense:
@@ -97,14 +99,20 @@ class Dense:
             r = Rows.of(m, n)
             return np.bincount(r.row * n + r.col, r.val, r.count * n).reshape(r.count, n)
 
-        jx = full(p.floor_jx)
+        floor, lines = full(p.floor_jx), full(p.line_rows)
+        jx = np.vstack((floor, lines))
+        jy = np.vstack((full(p.floor_jy), np.zeros_like(lines)))
         wn, wt = full(p.wall_normal), full(p.wall_tangent)
         mu_t = p.wall_mu[:, None] * wt
-        nc = jx.shape[0]
+        nf, nl = floor.shape[0], lines.shape[0]
+
+        def scale(values, count):
+            return np.asarray(values, float) if np.size(values) else np.ones(count)
+
         return cls(
-            h=full(p.hessian), g=np.asarray(p.gradient, float), jx=jx, jy=full(p.floor_jy),
-            cap=np.asarray(p.floor_cap, float),
-            back=np.asarray(p.floor_back, float) if np.size(p.floor_back) else np.ones(nc),
+            h=full(p.hessian), g=np.asarray(p.gradient, float), jx=jx, jy=jy,
+            cap=np.concatenate((np.asarray(p.floor_cap, float), np.asarray(p.line_cap, float))),
+            back=np.concatenate((scale(p.floor_back, nf), scale(p.line_back, nl))),
             wp=wn + mu_t, wm=wn - mu_t, gap=np.asarray(p.wall_gap, float),
             mu=np.asarray(p.wall_mu, float), wall=np.vstack((wn + mu_t, wn - mu_t)),
             gap2=np.concatenate((p.wall_gap, p.wall_gap)),
@@ -113,13 +121,13 @@ class Dense:
             sl=np.maximum(p.spring_limit, MIN_WEIGHT),
             da=full(p.dead_rows), do=np.asarray(p.dead_offset, float),
             dk=np.maximum(p.dead_stiffness, MIN_WEIGHT), dh=0.5 * np.asarray(p.dead_play, float),
-            ea=full(p.eq_rows), ev=np.asarray(p.eq_value, float),
+            ea=full(p.eq_rows), ev=np.asarray(p.eq_value, float), nf=nf,
         )  # fmt: skip
 
     def sizes(self) -> tuple:
         """The numbers of terms of each kind (a mode fits a program of these)."""
-        return (self.g.size, self.jx.shape[0], self.gap.size, self.so.size, self.do.size,
-                self.ev.size)  # fmt: skip
+        return (self.g.size, self.nf, self.jx.shape[0], self.gap.size, self.so.size,
+                self.do.size, self.ev.size)  # fmt: skip
 
 
 @dataclass
@@ -396,9 +404,10 @@ def verify(d: Dense, m: Mode, r: _Restricted, x: np.ndarray, nu: np.ndarray,
     zp[m.plus], zm[m.minus] = nu_p, nu_m
     sol = StepSolution(
         dz=x,
-        floor_force=floor,
+        floor_force=floor[: d.nf],
         wall_force=zp + zm,
         wall_friction=d.mu * (zm - zp),
+        line_force=floor[d.nf :, 0],
         spring_force=-spring,
         dead_force=-dead,
         eq_force=-nu[: d.ev.size],

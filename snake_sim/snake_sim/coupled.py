@@ -23,6 +23,10 @@ GRAVITY = 9.80665
 REST_TOL = 1e-9  # m per step: a contact that moved less is at rest (solver accuracy ~1e-11)
 KINETIC_ITERATIONS = 4
 RIDGE = 1e-9  # relative to the inertia's diagonal: keeps the program strictly convex
+# N: an end the walls press harder has wall friction (lagged). An interior point leaves
+# up to 1e-11 N on a wall row that does not touch; a press is 0.1 N and more (the
+# concertina drive of test_sim_solvers): any threshold between tells them apart.
+PRESSED = 1e-6
 
 
 @dataclass
@@ -225,8 +229,8 @@ def step(
         eq_rows=joints,
         eq_value=np.zeros(2 * nq),
     )
-    if lagged:
-        _lag_walls(problem, ex, wall_mu * memory.wall_force, law.backward_scale)
+    pressed = _lag_walls(problem, ex, law.backward_scale, memory.wall_force) if lagged else None
+    _wall_friction(problem, pressed, wall_mu, memory.wall_force)
     creep = _creep(problem, law, fx, fy, floor_cap, dt)
     rigid = cfg.linear_stiffness <= 0
     if rigid:
@@ -254,11 +258,8 @@ def step(
         if change <= 1e-6 * max(law.mu_static, law.mu_coulomb):
             break
         floor_mu, wall_mu = new_floor, new_wall
-        floor_cap = floor_mu * floor_normal
-        if lagged:
-            problem.floor_cap = np.concatenate((floor_cap, wall_mu * memory.wall_force))
-        else:
-            problem.floor_cap, problem.wall_mu = floor_cap, wall_mu
+        floor_cap = problem.floor_cap = floor_mu * floor_normal
+        _wall_friction(problem, pressed, wall_mu, memory.wall_force)
         _creep(problem, law, fx, fy, floor_cap, dt, creep)
         sol = solve(problem)
         iterations, solves, fast = iterations + sol.iterations, solves + 1, fast + sol.fast_path
@@ -273,8 +274,12 @@ def step(
         wall_normal = lateral / wall_cos
     else:
         _, wall_normal = pipe.normal_forces(weight, lateral)
-    floor_force = sol.floor_force[: 2 * n]
-    wall_fx = sol.floor_force[2 * n :, 0] if lagged else sol.wall_friction
+    floor_force = sol.floor_force
+    if lagged:
+        wall_fx = np.zeros(2 * n)
+        wall_fx[pressed] = sol.line_force
+    else:
+        wall_fx = sol.wall_friction
     floor_dx = fx.dot(dzm)
     # the viscous part of the floor friction lives in the quadratic term, not a multiplier
     floor_fx = floor_force[:, 0] - visc * floor_normal * floor_dx / dt
@@ -328,17 +333,30 @@ def _wall_coefficient(law, rest, speed, back, visc, wall_cos):
     return mu / wall_cos
 
 
-def _lag_walls(problem: StepProblem, ex: Rows, cap: np.ndarray, back: float) -> None:
-    """Wall friction as known-normal Coulomb terms (docs/sim.md, "Wall friction"): each
-    body end's tangential motion ex dz in a disc term of capacity cap (its mu times the
-    last step's normal force) after the floor's, and the walls' cone without friction."""
-    n = problem.gradient.size
-    jx, jy = Rows.of(problem.floor_jx, n), Rows.of(problem.floor_jy, n)
-    problem.floor_jx = jx.stacked(ex)
-    problem.floor_jy = jy.stacked(Rows(np.zeros(0, int), np.zeros(0, int), np.zeros(0), ex.count))
-    problem.floor_cap = np.concatenate((problem.floor_cap, cap))
-    problem.floor_back = np.concatenate((problem.floor_back, np.full(ex.count, back)))
+def _lag_walls(problem: StepProblem, ex: Rows, back: float, last: np.ndarray) -> np.ndarray:
+    """Wall friction as known-normal Coulomb terms (docs/sim.md, "Wall friction"): the
+    tangential motion ex dz of each body end the walls pressed in the last step (normal
+    force `last` above PRESSED) in a line term, its capacity set by _wall_friction, and
+    the walls' rows without friction. Returns which ends have one. An end not pressed
+    gets none: with a zero capacity its term's epigraph variable is all but free, which
+    cost Clarabel the accuracy of its forces (servo torques off by 2e-5 of the stall
+    torque on the concertina drive of test_sim_solvers)."""
+    pressed = last > PRESSED
+    problem.line_rows = ex.take(np.flatnonzero(pressed))
+    problem.line_back = np.full(int(pressed.sum()), back)
     problem.wall_mu = np.zeros_like(problem.wall_mu)
+    return pressed
+
+
+def _wall_friction(problem: StepProblem, pressed: np.ndarray | None, wall_mu: np.ndarray,
+                   wall_force: np.ndarray) -> None:  # fmt: skip
+    """The walls' friction coefficients into the program: lagged (pressed: the ends with
+    a line term), each pressed end's capacity mu times its normal force of the last
+    step; relaxed (pressed None), the cone's mu."""
+    if pressed is None:
+        problem.wall_mu = wall_mu
+    else:
+        problem.line_cap = (wall_mu * wall_force)[pressed]
 
 
 def _creep(problem: StepProblem, law, fx: Rows, fy: Rows, cap: np.ndarray, dt: float,
@@ -360,5 +378,5 @@ def _creep(problem: StepProblem, law, fx: Rows, fy: Rows, cap: np.ndarray, dt: f
     problem.spring_offset = np.concatenate((offset, np.zeros(both.size)))
     problem.spring_stiffness = np.concatenate((stiffness, both / (law.creep_width * dt)))
     problem.spring_limit = np.concatenate((limit, both))
-    problem.floor_cap = np.concatenate((np.zeros_like(cap), problem.floor_cap[cap.size :]))
+    problem.floor_cap = np.zeros_like(cap)
     return servos

@@ -10,6 +10,8 @@ quasi-static time-stepping (ICRA 2021; docs/sim.md, "The coupled step"):
             + sum_c  cap_c |(w_c(Jx_c dz), Jy_c dz)|  floor contacts (isotropic Coulomb disc;
                                                       w_c(d) = d, or back_c d for d < 0 on
                                                       an asymmetric surface)
+            + sum_l  cap_l |w_l(L_l dz)|              known-normal friction along one line
+                                                      (lagged wall friction; w_l as w_c)
     subject to  n_w' dz + mu_w |t_w' dz| <= gap_w     walls (Anitescu's relaxed cone)
                 E dz = e                              joints between bodies, rigid joints
 
@@ -22,7 +24,8 @@ known normal (maximum dissipation: cap times the unit vector opposite the
 displacement, or anything in the disc while the contact sticks). At the walls,
 where the normal force is unknown, the relaxed cone lets a sliding contact
 separate by mu |t' dz| per step; a sticking one (t' dz = 0) obeys Coulomb
-exactly.
+exactly. Walls whose mu are all 0 have one row each, n_w' dz <= gap_w (the cone's
+two rows would coincide).
 
 Matrices are dense arrays or Rows (sparse triplets); conic() poses the program in
 Clarabel's standard form (interior point, second-order cones, chosen by
@@ -78,6 +81,13 @@ class Rows:
             count += o.count
         return Rows(np.concatenate(rows), np.concatenate(cols), np.concatenate(vals), count)
 
+    def take(self, keep: np.ndarray) -> Rows:
+        """The rows numbered in keep (increasing), renumbered from 0."""
+        index = np.full(self.count, -1)
+        index[keep] = np.arange(np.size(keep))
+        mine = index[self.row] >= 0
+        return Rows(index[self.row[mine]], self.col[mine], self.val[mine], np.size(keep))
+
     def dot(self, x: np.ndarray) -> np.ndarray:
         """Each row's product with x."""
         return np.bincount(self.row, weights=self.val * x[self.col], minlength=self.count)
@@ -97,6 +107,9 @@ class StepProblem:
     wall_tangent: object = None  # (W, n)
     wall_gap: np.ndarray = field(default_factory=lambda: np.zeros(0))
     wall_mu: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    line_rows: object = None  # (L, n) displacement along each friction line
+    line_cap: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (L,) mu N
+    line_back: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (L,) -row scale
     spring_rows: object = None  # (S, n): e_s = row . dz - offset
     spring_offset: np.ndarray = field(default_factory=lambda: np.zeros(0))
     spring_stiffness: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -117,6 +130,7 @@ class StepSolution:
     floor_force: np.ndarray  # (C, 2) friction force on each floor contact
     wall_force: np.ndarray  # (W,) normal force, >= 0, along -normal
     wall_friction: np.ndarray  # (W,) friction force along +tangent
+    line_force: np.ndarray  # (L,) friction force along +row of each line term
     spring_force: np.ndarray  # (S,) force of each spring along its row (restoring)
     dead_force: np.ndarray  # (D,)
     eq_force: np.ndarray  # (E,) force holding each equality along its row
@@ -179,6 +193,7 @@ class Conic:
     zero: int  # equality rows
     nonneg: int  # nonnegative rows
     soc: int  # three-dimensional second-order cones
+    wall_rows: int = 2  # rows per wall: n + mu t and n - mu t, or n alone (every mu 0)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -201,14 +216,17 @@ def conic(p: StepProblem) -> Conic:
     springs, dead, eq = (Rows.of(m, n) for m in (p.spring_rows, p.dead_rows, p.eq_rows))
     fjx, fjy = Rows.of(p.floor_jx, n), Rows.of(p.floor_jy, n)
     wn, wt = Rows.of(p.wall_normal, n), Rows.of(p.wall_tangent, n)
-    ns, nd, ne, nc, nw = springs.count, dead.count, eq.count, fjx.count, wn.count
+    lines = Rows.of(p.line_rows, n)
+    ns, nd, ne, nc, nw, nl = springs.count, dead.count, eq.count, fjx.count, wn.count, lines.count
     cap = np.maximum(p.floor_cap, MIN_WEIGHT)
     back = p.floor_back if p.floor_back.size else np.ones(nc)
     # variables: dz | p_s (spring part) | t_s (yield part) | u_d (beyond the play)
     #            | t_c (friction epigraph) | w_c (|x displacement|, scaled for -x)
+    #            | v_l (|line displacement|, scaled for -row)
     o_p, o_t, o_u, o_c = n, n + ns, n + 2 * ns, n + 2 * ns + nd
     o_w = o_c + nc
-    nx = o_w + nc
+    o_v = o_w + nc
+    nx = o_v + nl
     diag = np.concatenate(
         (
             np.maximum(p.spring_stiffness, MIN_WEIGHT),
@@ -227,6 +245,7 @@ def conic(p: StepProblem) -> Conic:
             np.zeros(nd),
             cap,
             np.zeros(nc),
+            np.maximum(p.line_cap, MIN_WEIGHT),
         )
     )
     blocks = _Blocks(nx)
@@ -250,15 +269,24 @@ def conic(p: StepProblem) -> Conic:
     blocks.entries(
         np.concatenate((r, nd + r)), np.concatenate((o_u + r, o_u + r)), np.repeat([-1.0, 1.0], nd)
     )
-    mu_t = wt.scaled(p.wall_mu)
-    plus_rows = wn.stacked(mu_t)
-    plus_rows = Rows(plus_rows.row % max(nw, 1), plus_rows.col, plus_rows.val, nw)  # n + mu t
-    minus_rows = wn.stacked(mu_t.scaled(-1.0))
-    minus_rows = Rows(minus_rows.row % max(nw, 1), minus_rows.col, minus_rows.val, nw)
-    blocks.add(plus_rows.stacked(minus_rows), np.concatenate((p.wall_gap, p.wall_gap)))
+    wall_rows = 2 if np.any(p.wall_mu) else 1
+    if wall_rows == 1:
+        blocks.add(wn, p.wall_gap)
+    else:
+        mu_t = wt.scaled(p.wall_mu)
+        plus_rows = wn.stacked(mu_t)
+        plus_rows = Rows(plus_rows.row % max(nw, 1), plus_rows.col, plus_rows.val, nw)  # n + mu t
+        minus_rows = wn.stacked(mu_t.scaled(-1.0))
+        minus_rows = Rows(minus_rows.row % max(nw, 1), minus_rows.col, minus_rows.val, nw)
+        blocks.add(plus_rows.stacked(minus_rows), np.concatenate((p.wall_gap, p.wall_gap)))
     r = np.arange(nc)
     blocks.add(fjx.stacked(fjx.scaled(-back)), np.zeros(2 * nc))
     blocks.entries(np.concatenate((r, nc + r)), np.concatenate((o_w + r, o_w + r)), -1.0)
+    r = np.arange(nl)
+    line_back = p.line_back if p.line_back.size else np.ones(nl)
+    blocks.add(lines.stacked(lines.scaled(-line_back)), np.zeros(2 * nl))
+    blocks.entries(np.concatenate((r, nl + r)), np.concatenate((o_v + r, o_v + r)), -1.0)
+    r = np.arange(nc)
     # second-order cones (t_c, w_c, Jy_c dz), interleaved per contact
     blocks.add(Rows(3 * fjy.row + 2, fjy.col, -fjy.val, 3 * nc), np.zeros(3 * nc))
     blocks.entries(np.concatenate((3 * r, 3 * r + 1)), np.concatenate((o_c + r, o_w + r)), -1.0)
@@ -272,8 +300,9 @@ def conic(p: StepProblem) -> Conic:
         a_vals=np.concatenate(blocks.vals),
         b=np.concatenate(blocks.rhs),
         zero=ne,
-        nonneg=2 * (ns + nd + nw + nc),
+        nonneg=2 * (ns + nd + nc + nl) + wall_rows * nw,
         soc=nc,
+        wall_rows=wall_rows,
     )
 
 
@@ -283,17 +312,24 @@ def unpack(p: StepProblem, c: Conic, x, z, status: str, iterations: int) -> Step
     ne, nc = c.zero, c.soc
     ns = np.size(p.spring_offset)
     nd = np.size(p.dead_offset)
+    nl = np.size(p.line_cap)
     back = p.floor_back if p.floor_back.size else np.ones(nc)
-    parts = np.cumsum([ne, 2 * ns, 2 * nd, 2 * nw, 2 * nc])
-    z_e, z_s, z_d, z_w, z_x, z_c = np.split(np.asarray(z), parts)
+    line_back = p.line_back if p.line_back.size else np.ones(nl)
+    parts = np.cumsum([ne, 2 * ns, 2 * nd, c.wall_rows * nw, 2 * nc, 2 * nl])
+    z_e, z_s, z_d, z_w, z_x, z_l, z_c = np.split(np.asarray(z), parts)
     z_c = z_c.reshape(nc, 3)
     floor = np.column_stack((back * z_x[nc:] - z_x[:nc], z_c[:, 2]))
-    plus, minus = z_w[:nw], z_w[nw:]
+    if c.wall_rows == 1:
+        wall, friction = z_w, np.zeros(nw)
+    else:
+        plus, minus = z_w[:nw], z_w[nw:]
+        wall, friction = plus + minus, p.wall_mu * (minus - plus)
     return StepSolution(
         dz=np.asarray(x)[:n],
         floor_force=floor,
-        wall_force=plus + minus,
-        wall_friction=p.wall_mu * (minus - plus),
+        wall_force=wall,
+        wall_friction=friction,
+        line_force=line_back * z_l[nl:] - z_l[:nl],
         spring_force=z_s[ns:] - z_s[:ns],
         dead_force=z_d[nd:] - z_d[:nd],
         eq_force=-z_e,

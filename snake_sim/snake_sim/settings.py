@@ -147,7 +147,7 @@ SIM = (
     ),
     ParamSpec(
         "sim.wall_friction",
-        WallFriction.RELAXED.value,
+        WallFriction.LAGGED.value,
         "coupled statics: relaxed = Anitescu's cone (a sliding wall contact moves off the "
         "wall by mu times its slip per step, which makes a slipping anchor's slide depend "
         "on the step); lagged = exact Coulomb on the last step's wall normal force "

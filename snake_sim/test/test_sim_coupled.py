@@ -114,9 +114,13 @@ def test_a_straight_robot_on_a_slope_sticks_while_tan_a_is_below_mu_static():
     for _ in range(100):
         snap = sim.step(0.01)
     assert abs(snap.head_x) < 1e-7
-    # the floor carries the weight along the slope: m g sin(a) per module, uphill
+    # the floor carries the weight along the slope: m g sin(a) per module, uphill, in all;
+    # how the rigid linear joints share it among the sticking modules is statically
+    # indeterminate (each module's share is only bound by its capacity mu_s m g cos(a))
     a = math.radians(limit - 0.3)
-    assert snap.friction_force == pytest.approx(np.full(4, 0.271 * GRAVITY * math.sin(a)), rel=1e-5)
+    weight = 0.271 * GRAVITY
+    assert snap.friction_force.sum() == pytest.approx(4 * weight * math.sin(a), rel=1e-6)
+    assert (np.abs(snap.friction_force) <= 0.45 * weight * math.cos(a)).all()
 
 
 def test_beyond_mu_static_it_breaks_away_and_slides_with_the_kinetic_law():

@@ -13,10 +13,14 @@ What must agree, and to what tolerance:
   of each other (eps = 1e-12, the solver's gap tolerance), plus both
   increments feasible (walls, equalities) to 1e-9;
 - the servo torques and linear joint forces, functions of dz, on the gait: the
-  reused solver's are its dz's to 1e-6 of the largest; the reference's differ
-  from them by their stiffness times the difference in dz plus the reference's
-  own error (an "AlmostSolved" reference's torques miss its own dz's by up to
-  2e-4 of the stall torque, measured on this gait).
+  reused solver's are its dz's to Clarabel's reduced feasibility tolerance (1e-4
+  of the largest; a wrong unpacking is off by the force itself); the
+  reference's differ from them by their stiffness times the difference in dz
+  plus each one's own error. Measured on this gait: an "AlmostSolved"
+  reference's torques miss its own dz's by up to 2e-4 of the stall torque, the
+  reused solver's by up to 2e-5, and even a "Solved" one's by 1.2e-6 where a
+  servo sits exactly at its stall torque (the Huber's kink, a degenerate
+  multiplier for an interior point).
 The wall forces are not unique where contacts stick (static indeterminacy:
 floor and wall friction, or two ends on one wall, share a load any way), so
 each backend's need only be admissible: >= 0, and complementary to its gap.
@@ -24,10 +28,11 @@ A wrong matrix entry changes F by the size of its term, far beyond these.
 """
 
 import copy
+import itertools
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from keyposes import KeyposeDrive, concertina_keyposes
 from snake_sim.active_set import ActiveSet, Dense, mode_of
@@ -46,7 +51,7 @@ CONVERGED = {"Solved", "AlmostSolved"}
 
 
 # the shapes of random programs: variables, floor contacts, walls, springs, dead zones,
-# equalities
+# equalities, line terms
 PROGRAMS = dict(
     seed=st.integers(0, 2**32 - 1),
     n=st.integers(2, 7),
@@ -55,10 +60,11 @@ PROGRAMS = dict(
     ns=st.integers(0, 3),
     nd=st.integers(0, 2),
     ne=st.integers(0, 1),
+    nl=st.integers(0, 2),
 )
 
 
-def random_program(rng, n, nc, nw, ns, nd, ne) -> StepProblem:
+def random_program(rng, n, nc, nw, ns, nd, ne, nl=0) -> StepProblem:
     """A well-posed step program: positive definite H, dz = 0 strictly inside the
     walls (positive gaps), equalities E dz = 0 (so dz = 0 is feasible)."""
     m = rng.normal(size=(n, n))
@@ -73,6 +79,9 @@ def random_program(rng, n, nc, nw, ns, nd, ne) -> StepProblem:
         wall_tangent=rng.normal(size=(nw, n)),
         wall_gap=rng.uniform(0.05, 1.0, nw),
         wall_mu=rng.uniform(0.0, 0.8, nw),
+        line_rows=rng.normal(size=(nl, n)),
+        line_cap=rng.uniform(0.1, 2.0, nl),
+        line_back=rng.uniform(0.5, 2.0, nl),
         spring_rows=rng.normal(size=(ns, n)),
         spring_offset=rng.normal(size=ns),
         spring_stiffness=rng.uniform(0.5, 5.0, ns),
@@ -95,7 +104,8 @@ def perturbed(rng, p: StepProblem, spread: float) -> StepProblem:
         return np.asarray(a) * np.exp(spread * rng.normal(size=np.shape(a)))
 
     d = np.diag(vary(np.ones(p.gradient.size)))
-    fields = {k: vary(v) for k, v in vars(p).items() if k not in ("hessian", "eq_value")}
+    fields = {k: vary(v) for k, v in vars(p).items()
+              if k not in ("hessian", "eq_value") and v is not None}  # fmt: skip
     return StepProblem(hessian=d @ p.hessian @ d, eq_value=p.eq_value, **fields)
 
 
@@ -110,7 +120,11 @@ def potential(p: StepProblem, dz) -> float:
     value += (p.dead_stiffness * np.maximum(np.abs(e) - p.dead_play / 2, 0.0) ** 2 / 2).sum()
     jx, jy = p.floor_jx @ dz, p.floor_jy @ dz
     w = np.where(jx >= 0, jx, p.floor_back * jx)
-    return float(value + (p.floor_cap * np.hypot(w, jy)).sum())
+    value += (p.floor_cap * np.hypot(w, jy)).sum()
+    if p.line_rows is not None:
+        d = p.line_rows @ dz
+        value += (p.line_cap * np.abs(np.where(d >= 0, d, p.line_back * d))).sum()
+    return float(value)
 
 
 def dense(p: StepProblem) -> StepProblem:
@@ -118,12 +132,21 @@ def dense(p: StepProblem) -> StepProblem:
     n = p.gradient.size
     q = copy.copy(p)
     for name in ("hessian", "floor_jx", "floor_jy", "wall_normal", "wall_tangent",
-                 "spring_rows", "dead_rows", "eq_rows"):  # fmt: skip
+                 "line_rows", "spring_rows", "dead_rows", "eq_rows"):  # fmt: skip
         m = quasistatic.Rows.of(getattr(p, name), n)
         a = np.zeros((m.count, n))
         np.add.at(a, (m.row, m.col), m.val)
         setattr(q, name, a)
     return q
+
+
+def reference(p: StepProblem):
+    """The reference's solution of a random program, which it must have solved: a
+    program it cannot solve to its tolerance (InsufficientProgress at a vertex of two
+    walls in a plane, seen once) says nothing of whether the others agree with it."""
+    ref = quasistatic.solve(p)
+    assume(ref.status in CONVERGED)
+    return ref
 
 
 def assert_agree(p, ref, got):
@@ -141,15 +164,18 @@ def assert_agree(p, ref, got):
 
 @settings(max_examples=25, deadline=None)
 @given(**PROGRAMS)
-def test_the_reused_solver_agrees_with_a_new_one_on_random_programs(seed, n, nc, nw, ns, nd, ne):
+def test_the_reused_solver_agrees_with_a_new_one_on_random_programs(
+    seed, n, nc, nw, ns, nd, ne, nl
+):
     """A run of programs of one pattern, each a 20 % variation of the one before
     (as consecutive steps are): one solver build, then data updates, each solution
     the reference's."""
     rng = np.random.default_rng(seed)
     solver = ReusingClarabel()
-    p = random_program(rng, n, nc, nw, ns, nd, ne)
+    p = random_program(rng, n, nc, nw, ns, nd, ne, nl)
     for _ in range(4):
-        assert_agree(p, quasistatic.solve(p), solver(p))
+        ref = reference(p)
+        assert_agree(p, ref, solver(p))
         p = perturbed(rng, p, 0.2)
     assert solver.setups == 1
 
@@ -157,7 +183,7 @@ def test_the_reused_solver_agrees_with_a_new_one_on_random_programs(seed, n, nc,
 @settings(max_examples=25, deadline=None)
 @given(**PROGRAMS, spread=st.sampled_from([0.01, 0.2]))
 def test_the_active_set_agrees_with_a_new_solver_on_random_programs(
-    seed, n, nc, nw, ns, nd, ne, spread
+    seed, n, nc, nw, ns, nd, ne, nl, spread
 ):
     """The same runs of programs through the active-set backend: whether a program
     takes the verified fast path (its mode predicted from the last solution, 1 %
@@ -165,11 +191,12 @@ def test_the_active_set_agrees_with_a_new_solver_on_random_programs(
     reference's; every program is counted once, as a hit or a fallback."""
     rng = np.random.default_rng(seed)
     solver = ActiveSet(ReusingClarabel())
-    p = random_program(rng, n, nc, nw, ns, nd, ne)
+    p = random_program(rng, n, nc, nw, ns, nd, ne, nl)
     fast = 0
     for _ in range(4):
+        ref = reference(p)
         got = solver(p)
-        assert_agree(p, quasistatic.solve(p), got)
+        assert_agree(p, ref, got)
         fast += got.fast_path
         p = perturbed(rng, p, spread)
     assert solver.hits == fast and solver.hits + solver.fallbacks == 4
@@ -305,6 +332,13 @@ def _gait_run(n, steps, overrides=None, backend=ReusingClarabel):
     return seen, reused
 
 
+def pattern(p: StepProblem) -> tuple:
+    """What ReusingClarabel's solver depends on: the cones and every (row, col) entry."""
+    c = quasistatic.conic(p)
+    return (c.zero, c.nonneg, c.soc, c.q.size, c.b.size, c.a_rows.tobytes(),
+            c.a_cols.tobytes(), c.p_rows.tobytes(), c.p_cols.tobytes())  # fmt: skip
+
+
 def _active_set():
     return ActiveSet(ReusingClarabel())
 
@@ -323,14 +357,18 @@ def test_the_reused_solver_agrees_with_a_new_one_on_gait_steps(n, overrides, bac
     for p, ref, got in seen:
         assert_agree(dense(p), ref, got)
         # a torque is its spring's slope at e = row . dz - offset (Lipschitz in e,
-        # constant k): the reused solver's must be that, and differ from the
-        # reference's by k times the difference in e plus the reference's own error
+        # constant k): the reused solver's must be that, to Clarabel's reduced
+        # feasibility tolerance (an unpacking error is of the force's size), and
+        # differ from the reference's by k times the difference in e plus each one's
+        # own error
+        own_tol = quasistatic.SETTINGS.reduced_tol_feas
         for law, r, g in ((servo, ref.spring_force, got.spring_force),
                           (dead_zone, ref.dead_force, got.dead_force)):  # fmt: skip
             own_r, own_g, k_de = law(p, ref.dz), law(p, got.dz), law(p, got.dz - ref.dz, True)
-            scale = FORCE_REL * max(np.abs(r).max(initial=0), 1)
-            assert (np.abs(g - own_g) <= scale).all()
-            assert (np.abs(g - r) <= k_de + np.abs(r - own_r) + scale).all()
+            size = max(np.abs(r).max(initial=0), 1)
+            assert (np.abs(g - own_g) <= own_tol * size).all()
+            bound = k_de + np.abs(r - own_r) + np.abs(g - own_g) + FORCE_REL * size
+            assert (np.abs(g - r) <= bound).all()
         for sol in (ref, got):
             lam = sol.wall_force
             slack = p.wall_gap - p.wall_normal.dot(sol.dz)
@@ -342,7 +380,12 @@ def test_the_reused_solver_agrees_with_a_new_one_on_gait_steps(n, overrides, bac
     if isinstance(reused, ActiveSet):
         assert reused.hits > 0 and reused.hits + reused.fallbacks == len(seen)
         reused = reused.fallback
-    assert reused.setups == 1
+        seen = [s for s in seen if not s[2].fast_path]  # the programs the fallback saw
+    # One build per pattern: the first, and each program whose conic form's pattern
+    # differs from the one before (a body end pressed on a wall, or released, adds or
+    # removes its lagged wall friction term).
+    keys = [pattern(p) for p, _, _ in seen]
+    assert reused.setups == 1 + sum(a != b for a, b in itertools.pairwise(keys))
 
 
 def test_the_step_reports_its_solver_status_and_iterations():

@@ -12,6 +12,7 @@ from snake_common.params import resolve
 from snake_gait.plan import build_plan
 from snake_sim.model import SimConfig, SnakeSim
 from snake_sim.quasistatic import Rows, StepProblem, solve
+from snake_sim.step_solvers import Backend, make
 
 from snake_sim import coupled
 
@@ -32,9 +33,11 @@ def pressed_block(push: float, relaxed_mu: float = 0.0) -> StepProblem:
     )
 
 
-def lagged(push: float, normal: float = PRESS) -> StepProblem:
+def lagged(push: float) -> StepProblem:
     p = pressed_block(push)
-    coupled._lag_walls(p, Rows.of(p.wall_tangent, 2), np.array([MU * normal]), 1.0)
+    last = np.array([PRESS])  # the normal force of the step before: the same press
+    pressed = coupled._lag_walls(p, Rows.of(p.wall_tangent, 2), 1.0, last)
+    coupled._wall_friction(p, pressed, np.array([MU]), last)
     return p
 
 
@@ -46,7 +49,7 @@ def test_lagged_a_block_sliding_along_the_wall_gets_mu_n_and_stays_on_it(excess)
     sol = solve(lagged(push))
     assert sol.dz[0] == pytest.approx(excess / MASS * DT**2, rel=1e-4)
     assert abs(sol.dz[1]) < 1e-9 * DT**2
-    assert sol.floor_force[0, 0] == pytest.approx(-MU * PRESS, rel=1e-4)
+    assert sol.line_force[0] == pytest.approx(-MU * PRESS, rel=1e-4)
     assert sol.wall_force[0] == pytest.approx(PRESS, rel=1e-4)
 
 
@@ -54,7 +57,26 @@ def test_lagged_a_push_below_mu_n_moves_nothing():
     push = 0.9 * MU * PRESS
     sol = solve(lagged(push))
     assert np.abs(sol.dz).max() < 1e-10
-    assert sol.floor_force[0, 0] == pytest.approx(-push, rel=1e-6)
+    assert sol.line_force[0] == pytest.approx(-push, rel=1e-6)
+
+
+@pytest.mark.parametrize("backend", list(Backend))
+@pytest.mark.parametrize("excess", [-0.5, 1.0])
+def test_lagged_every_backend_gives_the_hand_result(backend, excess):
+    """The line term and the walls' single row in each backend; the active set's second
+    call of the sliding block is its verified fast path (its first goes to Clarabel and
+    gives the modes; a block wholly at rest gives none: mode_of judges sticking against
+    the largest motion of the step, here Clarabel's 5e-10 m of noise)."""
+    solver = make(backend)
+    push = MU * PRESS + excess
+    for _ in range(2):
+        sol = solver(lagged(push))
+        assert sol.dz[0] == pytest.approx(max(excess, 0.0) / MASS * DT**2, rel=1e-4, abs=1e-12)
+        assert sol.line_force[0] == pytest.approx(-min(push, MU * PRESS), rel=1e-4)
+        assert sol.wall_force[0] == pytest.approx(PRESS, rel=1e-4)
+        assert sol.wall_friction[0] == 0.0
+    if backend == Backend.ACTIVE_SET and excess > 0:
+        assert solver.hits == 1
 
 
 def test_relaxed_the_same_block_moves_off_the_wall_by_mu_times_its_slide():
