@@ -49,24 +49,31 @@ def goal_pattern(requested: str, default: str, cycles: int) -> str:
 
 
 class StateThrottle:
-    """When gait_state is due: at most once per period, at once when its key changes."""
+    """When gait_state is due: at most once per period, at once when its key changes.
 
-    def __init__(self, period: float = 1.0 / STATE_RATE_HZ):
-        self.period = float(period)
+    Integer nanoseconds, as the node clock counts them: in float seconds the 50 Hz
+    period skipped the 100 Hz stream's ticks now and then (0.03 - 0.01 < 0.02), so the
+    state came at 10, 40, 60 ms, 33 Hz at times.
+    """
+
+    def __init__(self, period_ns: int = round(NS_PER_S / STATE_RATE_HZ)):
+        self.period_ns = int(period_ns)
         self.reset()
 
     def reset(self) -> None:
         """Forget the last state: the next one is due whatever its key."""
         self._key: tuple = ()
-        self._time = -float("inf")
+        self._time_ns: int | None = None
 
-    def due(self, key: tuple, now: float) -> bool:
-        """Whether a state with this key is due at `now`; if so, it counts as sent.
+    def due(self, key: tuple, now_ns: int) -> bool:
+        """Whether a state with this key is due at now_ns; if so, it counts as sent.
 
         Time running backwards (a reset sim clock) makes it due, as a changed key does.
         """
-        if key != self._key or not 0.0 <= now - self._time < self.period:
-            self._key, self._time = key, now
+        now_ns = int(now_ns)
+        last = self._time_ns
+        if key != self._key or last is None or not 0 <= now_ns - last < self.period_ns:
+            self._key, self._time_ns = key, now_ns
             return True
         return False
 
@@ -163,7 +170,6 @@ class CommandStream:
         """The command at the node clock's now_ns: the running goal's step, or the hold."""
         run, step = self.run, None
         cycle_one = changed = False
-        now = int(now_ns) / NS_PER_S
         if run is not None:
             step = run.step(self.run_time(now_ns), self.measured)
             cycle_one = (1, 1) in step.started
@@ -183,7 +189,7 @@ class CommandStream:
             )
         q = np.clip(q, plan.lower, plan.upper)
         key = (fields.pattern, fields.cycle, fields.phase, plan.anchor_curve)
-        state = fields if self.throttle.due(key, now) else None
+        state = fields if self.throttle.due(key, now_ns) else None
         return Tick(q, qd, plan, state, cycle_one, changed)
 
     def at_start(self) -> Tick | None:

@@ -193,24 +193,33 @@ def test_a_new_module_count_holds_straight():
 
 
 def test_throttle_sends_at_most_once_per_period_and_at_once_on_a_new_key():
-    throttle = StateThrottle(0.02)
-    assert throttle.due(("", 0, 0), 0.0)
-    assert not throttle.due(("", 0, 0), 0.019)
-    assert throttle.due(("", 0, 0), 0.02)
-    assert throttle.due(("g", 1, 1), 0.021)  # new key: at once
-    assert throttle.due(("g", 1, 1), 0.0)  # time ran backwards (a reset clock)
+    throttle = StateThrottle(ns(0.02))
+    assert throttle.due(("", 0, 0), ns(0.0))
+    assert not throttle.due(("", 0, 0), ns(0.019))
+    assert throttle.due(("", 0, 0), ns(0.02))
+    assert throttle.due(("g", 1, 1), ns(0.021))  # new key: at once
+    assert throttle.due(("g", 1, 1), ns(0.0))  # time ran backwards (a reset clock)
+
+
+def test_a_100_hz_stream_sends_its_50_hz_state_every_other_tick():
+    """On the stream's grid of 10 ms ticks a 20 ms period is met exactly every other
+    tick (in float seconds 0.03 - 0.01 < 0.02 skipped one now and then)."""
+    s = stream()
+    sent = [k for k in range(1, 200) if s.tick(k * 10_000_000).state is not None]
+    assert sent == list(range(1, 200, 2))
 
 
 @given(
     st.lists(
-        st.tuples(st.floats(0.0, 0.05), st.integers(0, 2)),
+        st.tuples(st.integers(0, 50_000_000), st.integers(0, 2)),
         min_size=1,
         max_size=60,
     )
 )
 def test_throttle_property(events):
     """Two states with the same key are never closer than the period; a new key always goes."""
-    throttle, now, sent, last_key = StateThrottle(PERIOD), 0.0, [], None
+    period = ns(PERIOD)
+    throttle, now, sent, last_key = StateThrottle(period), 0, [], None
     for dt, key in events:
         now += dt
         due = throttle.due((key,), now)
@@ -218,10 +227,10 @@ def test_throttle_property(events):
             assert due
         if due:
             if sent and sent[-1][1] == key:
-                assert now - sent[-1][0] >= PERIOD
+                assert now - sent[-1][0] >= period
             sent.append((now, key))
         else:
-            assert sent[-1][1] == key and now - sent[-1][0] < PERIOD
+            assert sent[-1][1] == key and now - sent[-1][0] < period
         last_key = key
 
 
