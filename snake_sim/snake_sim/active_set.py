@@ -40,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from snake_sim.quasistatic import MIN_WEIGHT, Rows, StepProblem, StepSolution
+from snake_sim.quasistatic import MIN_WEIGHT, Rows, StepProblem, StepSolution, backward_scales
 
 STATIONARITY = 1e-10  # of the largest term of the force balance
 FEASIBILITY = 1e-10  # of max(1, |b|, |A dz|) per row set (Clarabel's form of tol_feas)
@@ -105,14 +105,11 @@ class Dense:
         wn, wt = full(p.wall_normal), full(p.wall_tangent)
         mu_t = p.wall_mu[:, None] * wt
         nf, nl = floor.shape[0], lines.shape[0]
-
-        def scale(values, count):
-            return np.asarray(values, float) if np.size(values) else np.ones(count)
-
         return cls(
             h=full(p.hessian), g=np.asarray(p.gradient, float), jx=jx, jy=jy,
             cap=np.concatenate((np.asarray(p.floor_cap, float), np.asarray(p.line_cap, float))),
-            back=np.concatenate((scale(p.floor_back, nf), scale(p.line_back, nl))),
+            back=np.concatenate((backward_scales(p.floor_back, nf),
+                                 backward_scales(p.line_back, nl))),
             wp=wn + mu_t, wm=wn - mu_t, gap=np.asarray(p.wall_gap, float),
             mu=np.asarray(p.wall_mu, float), wall=np.vstack((wn + mu_t, wn - mu_t)),
             gap2=np.concatenate((p.wall_gap, p.wall_gap)),

@@ -93,6 +93,11 @@ class Rows:
         return np.bincount(self.row, weights=self.val * x[self.col], minlength=self.count)
 
 
+def backward_scales(values: np.ndarray, count: int) -> np.ndarray:
+    """The -x scale of each of count terms (floor_back, line_back): 1 where none is given."""
+    return np.asarray(values, dtype=float) if np.size(values) else np.ones(count)
+
+
 @dataclass
 class StepProblem:
     """The step's convex program: a quadratic in dz with contact, spring and equality terms."""
@@ -219,7 +224,7 @@ def conic(p: StepProblem) -> Conic:
     lines = Rows.of(p.line_rows, n)
     ns, nd, ne, nc, nw, nl = springs.count, dead.count, eq.count, fjx.count, wn.count, lines.count
     cap = np.maximum(p.floor_cap, MIN_WEIGHT)
-    back = p.floor_back if p.floor_back.size else np.ones(nc)
+    back = backward_scales(p.floor_back, nc)
     # variables: dz | p_s (spring part) | t_s (yield part) | u_d (beyond the play)
     #            | t_c (friction epigraph) | w_c (|x displacement|, scaled for -x)
     #            | v_l (|line displacement|, scaled for -row)
@@ -282,11 +287,9 @@ def conic(p: StepProblem) -> Conic:
     r = np.arange(nc)
     blocks.add(fjx.stacked(fjx.scaled(-back)), np.zeros(2 * nc))
     blocks.entries(np.concatenate((r, nc + r)), np.concatenate((o_w + r, o_w + r)), -1.0)
-    r = np.arange(nl)
-    line_back = p.line_back if p.line_back.size else np.ones(nl)
-    blocks.add(lines.stacked(lines.scaled(-line_back)), np.zeros(2 * nl))
-    blocks.entries(np.concatenate((r, nl + r)), np.concatenate((o_v + r, o_v + r)), -1.0)
-    r = np.arange(nc)
+    k = np.arange(nl)
+    blocks.add(lines.stacked(lines.scaled(-backward_scales(p.line_back, nl))), np.zeros(2 * nl))
+    blocks.entries(np.concatenate((k, nl + k)), np.concatenate((o_v + k, o_v + k)), -1.0)
     # second-order cones (t_c, w_c, Jy_c dz), interleaved per contact
     blocks.add(Rows(3 * fjy.row + 2, fjy.col, -fjy.val, 3 * nc), np.zeros(3 * nc))
     blocks.entries(np.concatenate((3 * r, 3 * r + 1)), np.concatenate((o_c + r, o_w + r)), -1.0)
@@ -313,8 +316,7 @@ def unpack(p: StepProblem, c: Conic, x, z, status: str, iterations: int) -> Step
     ns = np.size(p.spring_offset)
     nd = np.size(p.dead_offset)
     nl = np.size(p.line_cap)
-    back = p.floor_back if p.floor_back.size else np.ones(nc)
-    line_back = p.line_back if p.line_back.size else np.ones(nl)
+    back, line_back = backward_scales(p.floor_back, nc), backward_scales(p.line_back, nl)
     parts = np.cumsum([ne, 2 * ns, 2 * nd, c.wall_rows * nw, 2 * nc, 2 * nl])
     z_e, z_s, z_d, z_w, z_x, z_l, z_c = np.split(np.asarray(z), parts)
     z_c = z_c.reshape(nc, 3)
