@@ -424,13 +424,20 @@ def stability_matrix(conditions: Sequence[dict], path: Path) -> Path:
     return save(fig, path)
 
 
-def displacement_traces(
-    traces: Mapping[str, tuple[np.ndarray, np.ndarray]],
-    threshold_m: float,
-    path: Path,
-    title: str,
-) -> Path:
-    """Save the anchor displacement traces with the threshold band to path."""
+# Beyond this many thresholds a trace is a slide, not an anchor's give: a linear axis
+# would flatten every holding trace into the threshold band.
+SLIDE_SPAN = 10.0
+
+
+def displacement_figure(
+    traces: Mapping[str, tuple[np.ndarray, np.ndarray]], threshold_m: float, title: str
+) -> Figure:
+    """The anchor displacement traces with the threshold band.
+
+    When a trace leaves the band by more than SLIDE_SPAN thresholds (a robot that lost
+    its anchor slides on for metres), the axis is linear within the band and
+    logarithmic beyond it, so the traces that held stay readable beside the slides.
+    """
     fig, axes = _figure(6.0, 3.4)
     ax = axes[0, 0]
     styles = ("-", "--", ":", "-.")
@@ -440,8 +447,23 @@ def displacement_traces(
     for sign in (-1, 1):
         ax.axhline(sign * 1e3 * threshold_m, color="0.3", ls="--", lw=0.8)
     ax.plot([], [], "k--", lw=0.8, label=f"threshold ±{1e3 * threshold_m:.1f} mm")
+    widest = max((float(np.max(np.abs(d))) for _, d in traces.values() if len(d)), default=0.0)
+    ylabel = "anchored module displacement [mm]"
+    if threshold_m > 0 and widest > SLIDE_SPAN * threshold_m:
+        ax.set_yscale("symlog", linthresh=1e3 * threshold_m)
+        ylabel += "\n(linear within the threshold, log beyond)"
     ax.set_xlabel("time since anchoring [s]")
-    ax.set_ylabel("anchored module displacement [mm]")
+    ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.legend(fontsize=7, ncol=2)
-    return save(fig, path)
+    return fig
+
+
+def displacement_traces(
+    traces: Mapping[str, tuple[np.ndarray, np.ndarray]],
+    threshold_m: float,
+    path: Path,
+    title: str,
+) -> Path:
+    """Save the anchor displacement figure to path."""
+    return save(displacement_figure(traces, threshold_m, title), path)

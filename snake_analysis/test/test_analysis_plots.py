@@ -127,3 +127,26 @@ def test_a_robot_bag_is_titled_by_its_surface():
     rec.body = None
     rec.parameters["pipe.surface"] = "oil"
     assert analyses.friction_title(rec) == "Friction force against velocity (oil surface)"
+
+
+def test_displacement_axis_stays_linear_while_anchors_hold_and_turns_log_for_a_slide():
+    t = np.linspace(0.0, 14.0, 200)
+    threshold = 2.5e-3
+    held = {"triangular 8 V": (t, 0.3e-3 * np.sin(t))}  # gives 0.3 mm and recovers
+    fig = plots.displacement_figure(held, threshold, "held")
+    assert fig.axes[0].get_yscale() == "linear"
+    # 0.5 (g sin 40 deg - mu g cos 40 deg) t^2 with mu = 0.4: the 250 m of the run
+    g, a = 9.81, np.radians(40.0)
+    slid = 0.5 * g * (np.sin(a) - 0.4 * np.cos(a)) * t**2
+    fig = plots.displacement_figure({**held, "cycloid 4 V": (t, -slid)}, threshold, "slid")
+    ax = fig.axes[0]
+    assert ax.get_yscale() == "symlog"
+    assert ax.yaxis.get_transform().linthresh == pytest.approx(1e3 * threshold)
+    # The held trace keeps a visible share of the axis: on a linear one it would span
+    # 0.6 mm of ~300 000 (invisible); here within the threshold band the scale is linear.
+    lo, hi = ax.get_ylim()
+    span = ax.transData.transform([[0, hi]])[0, 1] - ax.transData.transform([[0, lo]])[0, 1]
+    _, y = line(ax, "triangular 8 V")
+    pix = np.ptp(ax.transData.transform(np.c_[np.zeros_like(y), y])[:, 1])
+    assert pix / span > 0.01
+    assert_title_fits(fig)
