@@ -31,6 +31,7 @@ from snake_common.processes import ProcessError
 
 from snake_analysis import analyses, experiments, report, run_warnings
 from snake_analysis import friction as fr
+from snake_analysis.domain_guard import DomainInUse
 from snake_analysis.recording import RecordingError
 from snake_analysis.results import Kind, write_summary
 from snake_analysis.runner import Graph, Progress, RunSpec, experiment_params, known_specs
@@ -307,6 +308,8 @@ def run_all(
                     return
                 try:
                     bags[i] = graph.run(spec)
+                except DomainInUse:
+                    raise  # every later run would meet the other graph too
                 except ProcessError as exc:
                     graph.close()  # whatever state it is in: the next run starts afresh
                     if failures is None or abort.is_set():

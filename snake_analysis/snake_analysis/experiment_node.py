@@ -122,6 +122,10 @@ class ExperimentClient:
                 missing.append(t)
         return missing
 
+    def node_names(self) -> list[tuple[str, str]]:
+        """(name, namespace) of every node discovered on the client's domain."""
+        return self.node.get_node_names_and_namespaces()
+
     def publishers_of(self, topic: str) -> int:
         return len(self.node.get_publishers_info_by_topic(self.topic(topic)))
 

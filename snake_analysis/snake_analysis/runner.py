@@ -15,7 +15,9 @@ recorder starts the next bag (docs/experiments.md, "Reused graphs").
 
 from __future__ import annotations
 
+import contextlib
 import os
+import shutil
 import sys
 import threading
 import time
@@ -29,6 +31,8 @@ from snake_common.params import SHARED, resolve
 from snake_common.processes import NodeProcess, ProcessError, wait_until
 from snake_common.stamps import seconds
 from snake_record.selection import STACK_TOPICS
+
+from snake_analysis.domain_guard import DISCOVERY_S, DomainInUse, foreign_nodes, refusal
 
 NAMESPACE = "/snake"
 # docs/design.md's topic table: what every bag holds (the hand-started recorder's default too).
@@ -44,6 +48,7 @@ STEP_TOPICS = ("joint_states", "module_states", "head_range", "body_state", "/cl
 # (its one consumer: time starts once it is there).
 SIM_FAST = {"sim.mode": "fast"}
 SIM_DEFAULTS = {"sim.consumers": 1}  # a --param may name more (a test's own probe)
+OURS = ("recorder", "kinematic_sim", "gait_planner")  # the nodes a Graph starts, in order
 STARTUP_TIMEOUT_S = 60.0
 POLL_S = 0.02  # how often the runner's waits look (its client's state, the nodes' exits)
 
@@ -197,13 +202,21 @@ class Graph:
         else:
             self.close()
             self.progress.status(label, "starting nodes")
-            self._start(spec, bag)
+            try:
+                self._start(spec, bag)
+            except DomainInUse:
+                # Refused once our nodes were up: their bag holds no run, only what the
+                # two graphs sent while starting. The refusal changes nothing.
+                self.close()
+                shutil.rmtree(bag, ignore_errors=True)
+                raise
         self.progress.status(label, "graph up, recording")
         if spec.holds:
             client = self.client
             client.after_accept = lambda: client.trigger("kinematic_sim/release")
         spec.drive(self.client, self.abort, self._check)
         self.client.goal_accepted()  # a drive that sent no goal: release the sim anyway
+        self._require_own_domain(OURS, "during this run")
         client = self.client
         client.watch_end()  # (before the processes stop: closing the graph closes the client)
         try:
@@ -234,8 +247,23 @@ class Graph:
         for p in self.procs.values():
             p.check_running()
 
+    def _foreign(self, ours) -> list[str]:
+        return foreign_nodes(self.client.node_names(), NAMESPACE, ours)
+
+    def _require_own_domain(self, ours, when: str) -> None:
+        """DomainInUse if the domain has stack nodes beyond one of each of ours."""
+        found = self._foreign(ours)
+        if found:
+            raise refusal(self.domain_id, found, when)
+
     def _start(self, spec: RunSpec, bag: Path) -> None:
         logs = self.out_dir / "logs" / spec.name
+        # The client first: it looks for another graph before any node of this one
+        # publishes (the first it finds ends the look; none found costs DISCOVERY_S).
+        self.client = self.client_factory(self.domain_id)
+        with contextlib.suppress(ProcessError):  # nothing found in the window: the normal case
+            wait_until(lambda: self._foreign(()), DISCOVERY_S, "", interval=POLL_S)
+        self._require_own_domain((), "before this graph started")
         env = node_env(self.domain_id)
         common = {**spec.params, "use_sim_time": True}
         recorder_params = {
@@ -247,15 +275,15 @@ class Graph:
         self.values = resolve(spec.params, known_specs())
         self.kept = (spec.gait_remaps, spec.holds)
         hold = {"sim.hold_until_release": spec.holds}
-        for name, params, remaps in (
-            ("recorder", recorder_params, ()),
-            ("kinematic_sim", {**SIM_DEFAULTS, **common, **SIM_FAST, **hold}, ()),
-            ("gait_planner", common, spec.gait_remaps),
+        for name, params, remaps in zip(
+            OURS,
+            (recorder_params, {**SIM_DEFAULTS, **common, **SIM_FAST, **hold}, common),
+            ((), (), spec.gait_remaps),
+            strict=True,
         ):
             args = ros_arguments(params, namespace=NAMESPACE, remaps=remaps)
             self.procs[name] = NodeProcess(name, args, env, log=logs / f"{name}.log",
                                            new_session=True)  # fmt: skip
-        self.client = self.client_factory(self.domain_id)
         if spec.gait_remaps:
             self.client.command_publisher()  # the runner commands: its topic must be recorded
         wait_until(
@@ -265,6 +293,7 @@ class Graph:
             processes=self.procs.values(),
             interval=POLL_S,
         )
+        self._require_own_domain(OURS, "beside this graph's nodes")
 
     def _reset(self, spec: RunSpec, bag: Path) -> None:
         values = resolve(spec.params, known_specs())
