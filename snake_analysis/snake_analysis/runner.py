@@ -275,11 +275,10 @@ class Graph:
         self.values = resolve(spec.params, known_specs())
         self.kept = (spec.gait_remaps, spec.holds)
         hold = {"sim.hold_until_release": spec.holds}
-        for name, params, remaps in zip(
-            OURS,
-            (recorder_params, {**SIM_DEFAULTS, **common, **SIM_FAST, **hold}, common),
-            ((), (), spec.gait_remaps),
-            strict=True,
+        for name, params, remaps in (  # OURS, in order
+            ("recorder", recorder_params, ()),
+            ("kinematic_sim", {**SIM_DEFAULTS, **common, **SIM_FAST, **hold}, ()),
+            ("gait_planner", common, spec.gait_remaps),
         ):
             args = ros_arguments(params, namespace=NAMESPACE, remaps=remaps)
             self.procs[name] = NodeProcess(name, args, env, log=logs / f"{name}.log",
