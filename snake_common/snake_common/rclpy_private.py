@@ -18,6 +18,10 @@ different rclpy build degrades to the fallback instead of failing at import.
   _wait_for_ready_callbacks and uses the executor's task list, work tracker,
   guard conditions and take functions. Fallback: an rclpy whose executor lacks
   them gets rclpy's handler and rclpy's wait.
+- polled_group() and take_all(): subscriptions that no executor waits on, whose
+  node takes what has arrived when it needs it (gait_planner at its tick), through
+  the handle's take_message as rclpy's executor does. Fallback: None, an ordinary
+  subscription whose callback the executor runs per message.
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import rclpy.executors
+from rclpy.callback_groups import CallbackGroup
 from rclpy.client import Client
 from rclpy.exceptions import InvalidHandle
 from rclpy.executors import (
@@ -91,6 +96,36 @@ def drop_clock_subscription(node: Any) -> bool:
 # _executor_event and _executor_triggered flags.
 
 
+class Polled(CallbackGroup):
+    """A callback group no executor runs. rclpy's wait (and WaitCache) leave out every
+    entity whose group cannot execute, so its subscriptions never wake the node: a
+    message only waits in the subscription's queue until take_all() takes it."""
+
+    def can_execute(self, entity) -> bool:
+        return False
+
+    def beginning_execution(self, entity) -> bool:
+        return False
+
+    def ending_execution(self, entity) -> None:
+        pass
+
+
+def polled_group() -> Polled | None:
+    """A Polled group if this rclpy's subscription handles can be taken from directly."""
+    handle = getattr(rclpy.executors._rclpy, "Subscription", None)
+    return Polled() if handle is not None and hasattr(handle, "take_message") else None
+
+
+def take_all(subscription) -> list:
+    """Every message waiting in subscription's queue, oldest first (bytes if raw)."""
+    taken = []
+    with subscription.handle:
+        while got := subscription.handle.take_message(subscription.msg_type, subscription.raw):
+            taken.append(got[0])
+    return taken
+
+
 @dataclass
 class WaitCache:
     """The entities of the executor's nodes and one rcl wait set holding them."""
@@ -122,6 +157,8 @@ class WaitCache:
                     (c.guards, node.guards),
                 ):
                     for e in entities:
+                        if isinstance(getattr(e, "callback_group", None), Polled):
+                            continue  # never waited on (rclpy's pass leaves it out too)
                         c._held.enter_context(e.handle)
                         kind.append((e, node))
                         c.by_pointer[e.handle.pointer] = (e, node)

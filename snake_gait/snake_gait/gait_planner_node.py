@@ -28,7 +28,7 @@ from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState, Range
 from snake_common.node_main import run_node
-from snake_common.rclpy_private import drop_clock_subscription
+from snake_common.rclpy_private import drop_clock_subscription, polled_group, take_all
 from snake_common.ros_params import current, declare
 from snake_common.step_path import publisher_events, subscription_events
 from std_srvs.srv import Trigger
@@ -89,29 +89,34 @@ class GaitPlannerNode(Node):
             JointState, "joint_commands", COMMAND_QOS, event_callbacks=publisher_events()
         )
         self._state = self.create_publisher(GaitState, "gait_state", COMMAND_QOS)
-        self.create_subscription(
-            JointState,
-            "joint_states",
-            self._on_joint_states,
-            qos_profile_sensor_data,
-            event_callbacks=subscription_events(),
-        )
+        # The measured inputs are only read at a tick (and by a goal's reports), so they
+        # do not wake the node per message: their subscriptions are polled (taken from
+        # in _take_inputs), which leaves one wake-up per step, the tick's, instead of
+        # four (docs/gait_planner.md "Threads"). Without rclpy support: callbacks.
+        self._polled = polled_group()
         # What the goal result reports as measured travel (snake_gait.odometry). Raw: the
         # sim publishes body_state at every step; only a goal's start and its reports read it.
         self._odometry = HeadOdometry()
         self._body: bytes | None = None
-        for kind, topic, callback in (
-            (BodyState, "body_state", self._on_body_state),
-            (Range, "head_range", self._on_head_range),
-        ):
-            self.create_subscription(
-                kind,
-                topic,
+        self._inputs = [
+            (
+                self.create_subscription(
+                    kind,
+                    topic,
+                    callback,
+                    qos_profile_sensor_data,
+                    raw=raw,
+                    event_callbacks=subscription_events(),
+                    callback_group=self._polled,
+                ),
                 callback,
-                qos_profile_sensor_data,
-                raw=True,
-                event_callbacks=subscription_events(),
             )
+            for kind, topic, callback, raw in (
+                (JointState, "joint_states", self._on_joint_states, False),
+                (BodyState, "body_state", self._on_body_state, True),
+                (Range, "head_range", self._on_head_range, True),
+            )
+        ]
         self._action = ActionServer(
             self,
             Locomote,
@@ -215,6 +220,14 @@ class GaitPlannerNode(Node):
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
 
+    def _take_inputs(self) -> None:
+        """Hand every measured input that arrived since the last call to its callback."""
+        if self._polled is None:
+            return  # the executor runs the callbacks as the messages come
+        for sub, callback in self._inputs:
+            for msg in take_all(sub):
+                callback(msg)
+
     def _on_joint_states(self, msg: JointState) -> None:
         self._stream.on_measured(conversions.measured_positions(msg, self._plan.joint_names))
 
@@ -226,6 +239,7 @@ class GaitPlannerNode(Node):
 
     def _odometry_now(self) -> HeadOdometry:
         """The odometry with the latest body_state in it."""
+        self._take_inputs()
         if self._body is not None:
             self._odometry.body(conversions.head_x(self._body))
         return self._odometry
@@ -233,6 +247,7 @@ class GaitPlannerNode(Node):
     def _on_clock(self, msg: Clock) -> None:
         at = Time.from_msg(msg.clock)
         self.get_clock().set_ros_time_override(at)  # what rclpy.time_source would do
+        self._take_inputs()  # the sim sent this step's states before its /clock
         holding = self._start.holding(at.nanoseconds)
         if self._ticks.step(at.nanoseconds):
             self._tick(at)
@@ -245,6 +260,8 @@ class GaitPlannerNode(Node):
 
     def _tick(self, at: Time | None = None) -> None:
         """One command of the stream, at the node clock's now or at sim time `at`."""
+        if at is None:
+            self._take_inputs()  # the timer's tick (with sim time, _on_clock took them)
         at = self.get_clock().now() if at is None else at
         tick = self._stream.tick(at.nanoseconds)
         if tick.cycle_one_started:
@@ -380,6 +397,7 @@ class GaitPlannerNode(Node):
         return CancelResponse.ACCEPT
 
     def _on_stop(self, _request, response: Trigger.Response) -> Trigger.Response:
+        self._take_inputs()  # held where the robot is now
         stopped, response.message = self._stream.stop(self._now_ns())
         if stopped:
             self._notify()
@@ -388,6 +406,7 @@ class GaitPlannerNode(Node):
 
     def _on_reset(self, _request, response: Trigger.Response) -> Trigger.Response:
         """A new run, as a fresh node would start it; goes with kinematic_sim's ~/reset."""
+        self._take_inputs()  # what the last run sent stays the last run's
         response.success, response.message = self._stream.reset()
         if response.success:
             self._odometry = HeadOdometry()
