@@ -216,3 +216,41 @@ def test_a_guard_condition_and_a_timeout_on_the_kept_wait_set(context):
     finally:
         executor.shutdown()
         node.destroy_node()
+
+
+def test_a_polled_subscription_never_wakes_the_executor_and_keeps_its_messages(
+    monkeypatch, context
+):
+    """gait_planner's measured inputs: the executor leaves a Polled subscription out of
+    its wait set (the kept one, not rclpy's fallback), so messages wake nothing and wait
+    in its queue until take_all() hands them over, oldest first."""
+    from snake_common.rclpy_private import polled_group, take_all
+
+    counter = _CountingWaitSets(rclpy.executors._rclpy)
+    monkeypatch.setattr(rclpy.executors, "_rclpy", counter)
+    node = rclpy.create_node("executor_polled", context=context)
+    executor = OneThreadExecutor(context=context)
+    executor.add_node(node)
+    ran = []
+    sub = node.create_subscription(String, "executor_polled", ran.append, 10,
+                                   callback_group=polled_group())  # fmt: skip
+    pub = node.create_publisher(String, "executor_polled", 10)
+    try:
+        wait_until(lambda: pub.get_subscription_count() == 1, 5.0, "the subscription")
+        executor.spin_once(timeout_sec=0.0)  # builds the kept wait set
+        waits, cached = counter.waits, executor.cached_waits
+        for i in range(5):
+            pub.publish(String(data=str(i)))
+        for _ in range(5):  # each would return at once if a message were waited on
+            executor.spin_once(timeout_sec=0.02)
+        assert ran == []
+        assert counter.waits - waits == 5  # one wait per spin_once: none ended early
+        assert executor.cached_waits - cached == 5  # on the kept set, not rclpy's pass
+        taken = []
+        wait_until(lambda: taken.extend(take_all(sub)) or len(taken) == 5, 5.0, "5 messages")
+        assert [m.data for m in taken] == ["0", "1", "2", "3", "4"]
+        assert take_all(sub) == []
+    finally:
+        monkeypatch.undo()
+        executor.shutdown()
+        node.destroy_node()

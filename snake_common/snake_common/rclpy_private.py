@@ -99,7 +99,8 @@ def drop_clock_subscription(node: Any) -> bool:
 class Polled(CallbackGroup):
     """A callback group no executor runs. rclpy's wait (and WaitCache) leave out every
     entity whose group cannot execute, so its subscriptions never wake the node: a
-    message only waits in the subscription's queue until take_all() takes it."""
+    message only waits in the subscription's queue until take_all() takes it. Their
+    QoS event handlers (same group) never run either: give them none."""
 
     def can_execute(self, entity) -> bool:
         return False
@@ -163,6 +164,8 @@ class WaitCache:
                         kind.append((e, node))
                         c.by_pointer[e.handle.pointer] = (e, node)
                 for w in node.waitables:
+                    if isinstance(getattr(w, "callback_group", None), Polled):
+                        continue  # a polled subscription's QoS events: never run either
                     c._held.enter_context(w)
                     c.waitables.append((w, node))
             for g in c.wake_guards:
