@@ -50,6 +50,13 @@ NODE_NAME = "gait_planner"
 DEFAULT_NAMESPACE = "/snake"
 SPECS = shared.ROBOT + shared.PIPE + shared.GAIT + ALL_SPECS
 COMMAND_QOS = QoSProfile(depth=10)
+# The measured inputs, taken at each tick (_take_inputs): sensor data's best effort,
+# with room for 50 messages between two ticks (a source 50 times the gait's rate), so
+# that the odometry sees every head_range reading, an invalid one included.
+POLLED_QOS = QoSProfile(
+    depth=50, reliability=qos_profile_sensor_data.reliability,
+    durability=qos_profile_sensor_data.durability,
+)  # fmt: skip
 DRAIN_STEPS = 10  # executor steps after a goal's end at shutdown (its result's tasks)
 # As rclpy's own /clock subscription (rclpy.time_source): the latest tick is the one
 # that counts, and the simulator repeats the one it waits at.
@@ -104,7 +111,7 @@ class GaitPlannerNode(Node):
                     kind,
                     topic,
                     callback,
-                    qos_profile_sensor_data,
+                    POLLED_QOS,
                     raw=raw,
                     event_callbacks=subscription_events(),
                     callback_group=self._polled,
