@@ -17,11 +17,23 @@ from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Iterable
+from enum import StrEnum
 
+from snake_common.params import names
 from snake_common.processes import ProcessError
 
-# The executables of the stack that publish or serve in /snake.
-STACK_NODES = ("kinematic_sim", "gait_planner", "recorder", "bus_driver", "player")
+
+class StackNode(StrEnum):
+    """The stack's nodes that publish or serve in /snake (their default names)."""
+
+    KINEMATIC_SIM = "kinematic_sim"
+    GAIT_PLANNER = "gait_planner"
+    RECORDER = "recorder"
+    BUS_DRIVER = "bus_driver"
+    PLAYER = "player"
+
+
+STACK_NODES = names(StackNode)
 # How long a new client looks for another graph before the runner starts its nodes.
 # Fast DDS's participants announce themselves every 3 s (its default announcement
 # period); a new client saw a running node's name after 0.07-2.5 s here. The checks

@@ -32,7 +32,13 @@ from snake_common.processes import NodeProcess, ProcessError, wait_until
 from snake_common.stamps import seconds
 from snake_record.selection import STACK_TOPICS
 
-from snake_analysis.domain_guard import DISCOVERY_S, DomainInUse, foreign_nodes, refusal
+from snake_analysis.domain_guard import (
+    DISCOVERY_S,
+    DomainInUse,
+    StackNode,
+    foreign_nodes,
+    refusal,
+)
 
 NAMESPACE = "/snake"
 # docs/design.md's topic table: what every bag holds (the hand-started recorder's default too).
@@ -48,7 +54,8 @@ STEP_TOPICS = ("joint_states", "module_states", "head_range", "body_state", "/cl
 # (its one consumer: time starts once it is there).
 SIM_FAST = {"sim.mode": "fast"}
 SIM_DEFAULTS = {"sim.consumers": 1}  # a --param may name more (a test's own probe)
-OURS = ("recorder", "kinematic_sim", "gait_planner")  # the nodes a Graph starts, in order
+# The nodes a Graph starts, in order.
+OURS = (StackNode.RECORDER, StackNode.KINEMATIC_SIM, StackNode.GAIT_PLANNER)
 STARTUP_TIMEOUT_S = 60.0
 POLL_S = 0.02  # how often the runner's waits look (its client's state, the nodes' exits)
 
