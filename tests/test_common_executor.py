@@ -55,13 +55,19 @@ def context():
         rclpy.shutdown(context=ctx)
 
 
-def waits_per_tick(monkeypatch, context, executor_type) -> float:
-    """Waits of the executor per call of a 1 kHz timer, over TICKS calls."""
+def counted(monkeypatch, context, name, executor_type):
+    """(wait counter, node, executor): a node spun by executor_type, its waits counted."""
     counter = _CountingWaitSets(rclpy.executors._rclpy)
     monkeypatch.setattr(rclpy.executors, "_rclpy", counter)
-    node = rclpy.create_node("executor_waits", context=context)
+    node = rclpy.create_node(name, context=context)
     executor = executor_type(context=context)
     executor.add_node(node)
+    return counter, node, executor
+
+
+def waits_per_tick(monkeypatch, context, executor_type) -> float:
+    """Waits of the executor per call of a 1 kHz timer, over TICKS calls."""
+    counter, node, executor = counted(monkeypatch, context, "executor_waits", executor_type)
     ticks = []
     node.create_timer(0.001, lambda: ticks.append(0))
     try:
@@ -226,11 +232,7 @@ def test_a_polled_subscription_never_wakes_the_executor_and_keeps_its_messages(
     in its queue until take_all() hands them over, oldest first."""
     from snake_common.rclpy_private import polled_group, take_all
 
-    counter = _CountingWaitSets(rclpy.executors._rclpy)
-    monkeypatch.setattr(rclpy.executors, "_rclpy", counter)
-    node = rclpy.create_node("executor_polled", context=context)
-    executor = OneThreadExecutor(context=context)
-    executor.add_node(node)
+    counter, node, executor = counted(monkeypatch, context, "executor_polled", OneThreadExecutor)
     ran = []
     sub = node.create_subscription(String, "executor_polled", ran.append, 10,
                                    callback_group=polled_group())  # fmt: skip
