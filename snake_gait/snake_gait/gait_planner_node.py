@@ -267,9 +267,9 @@ class GaitPlannerNode(Node):
 
     def _tick(self, at: Time | None = None) -> None:
         """One command of the stream, at the node clock's now or at sim time `at`."""
-        if at is None:
-            self._take_inputs()  # the timer's tick (with sim time, _on_clock took them)
-        at = self.get_clock().now() if at is None else at
+        if at is None:  # the timer's tick (with sim time, _on_clock took the inputs)
+            self._take_inputs()
+            at = self.get_clock().now()
         tick = self._stream.tick(at.nanoseconds)
         if tick.cycle_one_started:
             self._odometry_now().start()
