@@ -23,10 +23,13 @@ from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
+from rclpy.time import Time
 from snake_common.diagnostics import diagnostics_msg
 from snake_common.health import Health
+from snake_common.rclpy_private import drop_clock_subscription, polled_group
 from snake_common.ros_params import declare
-from snake_common.stamps import split_nanoseconds
+from snake_common.stamps import cdr_stamp_ns, split_nanoseconds
+from snake_common.step_path import subscription_events
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
@@ -60,6 +63,11 @@ STEP_RECEIVED = "step_received"  # docs/design.md "Extensions"
 BATCH = 64  # messages taken from one subscription per executor wake-up
 DRAIN_S = 2.0  # s: at most this long to take what is still queued when stopping
 DIAGNOSTICS = "/diagnostics"
+# A paced recorder wakes on /clock, the simulator's last message of a step, and takes the
+# other topics then (docs/recorder.md "Pacing a simulator").
+CLOCK = "/clock"
+RETRY_S = 0.001  # s: how soon a polling recorder looks again for a step message on its way
+RETRIES = 50  # looks per wait at most; then the discovery timer's (a topic that went silent)
 
 
 def _batch_taker(sub):
@@ -116,6 +124,12 @@ class RecorderNode(Node):
         self._step_pub = None
         self._taken = 0  # messages taken, all topics
         self._takers: dict[str, object] = {}
+        # Paced, every topic but /clock is polled: one wake-up per step, /clock's, instead
+        # of one per message (docs/recorder.md). Without rclpy support: callbacks.
+        self._polled = polled_group() if CLOCK in step_topics else None
+        self._polled_topics: list[str] = []
+        self.retries = 0  # looks again for a step message still on its way (tests read it)
+        self._sets_clock = False  # the /clock we record also sets our clock (rclpy's dropped)
         if step_topics:
             # Transient local: a simulator that starts after us still hears where we are.
             latched = QoSProfile(
@@ -137,6 +151,11 @@ class RecorderNode(Node):
             self.params["recorder.discovery_interval_s"], self._discover, clock=steady
         )
         self.create_timer(self.params["recorder.flush_interval_s"], self._flush, clock=steady)
+        self._retry = None
+        self._retries_left = 0
+        if self._polled is not None:
+            self._retry = self.create_timer(RETRY_S, self._on_retry, clock=steady)
+            self._retry.cancel()
         self.create_timer(
             self.params["recorder.diagnostics_period_s"], self._publish_status, clock=steady
         )
@@ -198,6 +217,7 @@ class RecorderNode(Node):
     def finish(self) -> int:
         """Take what is queued, close the bag; 1 when recording had failed, else 0."""
         self._drain()
+        self._take_queued()
         self._close_bag()
         return 1 if self.session.state is State.FAILED else 0
 
@@ -215,6 +235,7 @@ class RecorderNode(Node):
 
     # -- topics ------------------------------------------------------------------------------
     def _discover(self) -> None:
+        self._take_polled()  # at least this often, when /clock stands still
         for topic, types in self.get_topic_names_and_types():
             if topic in self._subs:
                 self._check_publishers(topic)
@@ -252,8 +273,14 @@ class RecorderNode(Node):
                 publishers=len(publishers),
             ),
         )
-        events = SubscriptionEventCallbacks(
-            message_lost=functools.partial(self._on_lost, topic),
+        polled = self._polled is not None and topic != CLOCK
+        # A polled subscription's QoS events would never run (its group never executes), and
+        # with rmw_fastrtps a lost-message handler waits on a condition every unread message
+        # triggers: none. Its losses are still counted, from the sequence numbers.
+        events = (
+            subscription_events()
+            if polled
+            else SubscriptionEventCallbacks(message_lost=functools.partial(self._on_lost, topic))
         )
         self._subs[topic] = self.create_subscription(
             msg_type,
@@ -262,8 +289,15 @@ class RecorderNode(Node):
             qos_to_rclpy(request, depth=self.params["recorder.queue_depth"]),
             event_callbacks=events,
             raw=True,
+            callback_group=self._polled if polled else None,
         )
         self._takers[topic] = _batch_taker(self._subs[topic])
+        if polled:
+            self._polled_topics.append(topic)
+        elif topic == CLOCK and self._polled is not None and self._sim_time:
+            # One /clock subscription, the recorded one: rclpy's would wake us a second time
+            # per step for the same message.
+            self._sets_clock = drop_clock_subscription(self)
         self._add_to_bag(topic)
         self.log().info(
             f"subscribed to {topic} [{type_name}] {request.reliability}/{request.durability}"
@@ -294,7 +328,7 @@ class RecorderNode(Node):
             self._fail(exc)
 
     def _on_message(self, topic: str, data: bytes, info: dict) -> None:
-        self._record(topic, data, info)
+        self._receive(topic, data, info)
         take = self._takers.get(topic)
         if take is None:
             return
@@ -303,9 +337,18 @@ class RecorderNode(Node):
                 taken = take()
                 if taken is None:
                     return
-                self._record(topic, *taken)
+                self._receive(topic, *taken)
         except InvalidHandle:
             return  # destroyed meanwhile (shutting down)
+
+    def _receive(self, topic: str, data: bytes, info: dict) -> None:
+        if topic == CLOCK:
+            # The step's other messages, published before this /clock, go in first, at
+            # the time before it, as they would have as they came.
+            self._take_polled()
+            if self._sets_clock:
+                self._set_clock(data)
+        self._record(topic, data, info)
 
     def _record(self, topic: str, data: bytes, info: dict) -> None:
         self._taken += 1
@@ -342,15 +385,45 @@ class RecorderNode(Node):
         msg.stamp.sec, msg.stamp.nanosec = split_nanoseconds(stamp_ns)
         self._step_pub.publish(msg)
 
-    def _take_queued(self) -> None:
+    def _set_clock(self, data: bytes) -> None:
+        """What rclpy.time_source would do with this /clock."""
+        try:
+            ns = cdr_stamp_ns(data)
+        except ValueError:
+            return  # not a time: the message is recorded all the same
+        if ns >= 0:
+            self.get_clock().set_ros_time_override(Time(nanoseconds=ns))
+
+    def _take_queued(self, topics=None) -> None:
         """What has arrived but not been taken yet goes into the bag being closed (a
         ~/stop is served before the subscriptions' callbacks of messages sent before it)."""
-        for topic, take in list(self._takers.items()):
+        for topic in list(self._takers if topics is None else topics):
+            take = self._takers[topic]
+            if take is None:
+                continue  # an rclpy without the handle's take: its callbacks have them
             try:
                 while (taken := take()) is not None:
                     self._record(topic, *taken)
             except InvalidHandle:
                 continue  # destroyed meanwhile (shutting down)
+
+    def _take_polled(self) -> None:
+        """Take the polled topics' messages; if a step message is still on its way (its
+        topic's stamp behind another's), look again in RETRY_S rather than at the next
+        /clock, which the simulator sends only once this step is acknowledged."""
+        if not self._polled_topics:
+            return
+        self._take_queued(self._polled_topics)
+        if self._retry is not None and self._retry.is_canceled() and self.session.lagging():
+            self._retries_left = RETRIES
+            self._retry.reset()
+
+    def _on_retry(self) -> None:
+        self.retries += 1
+        self._retries_left -= 1
+        self._take_queued(self._polled_topics)
+        if not self.session.lagging() or self._retries_left <= 0:
+            self._retry.cancel()
 
     def _on_lost(self, topic: str, event) -> None:
         self.session.lost_event(topic, int(event.total_count_change))

@@ -192,6 +192,18 @@ class RecordingSession:
         self._acked = acked
         return acked
 
+    def lagging(self) -> bool:
+        """Whether a step topic has been taken up to a later step than another one: the
+        other's message of that step is still on its way (a polling recorder looks again
+        soon rather than at its next wake-up)."""
+        if not self.step_topics or not self._complete:
+            return False
+        stamps = [
+            self.topics[t].latest_stamp if t in self.topics else None for t in self.step_topics
+        ]
+        known = [s for s in stamps if s is not None]
+        return bool(known) and (len(known) < len(stamps) or min(known) < max(known))
+
     def new_bag(self) -> None:
         """A new bag begins: its losses and unrecorded count start from zero.
 
