@@ -130,6 +130,8 @@ class RecorderNode(Node):
         self._polled_topics: list[str] = []
         self.retries = 0  # looks again for a step message still on its way (tests read it)
         self._sets_clock = False  # the /clock we record also sets our clock (rclpy's dropped)
+        self._retry = None  # the look-again timer (polled only)
+        self._retries_left = 0
         if step_topics:
             # Transient local: a simulator that starts after us still hears where we are.
             latched = QoSProfile(
@@ -151,8 +153,6 @@ class RecorderNode(Node):
             self.params["recorder.discovery_interval_s"], self._discover, clock=steady
         )
         self.create_timer(self.params["recorder.flush_interval_s"], self._flush, clock=steady)
-        self._retry = None
-        self._retries_left = 0
         if self._polled is not None:
             self._retry = self.create_timer(RETRY_S, self._on_retry, clock=steady)
             self._retry.cancel()
@@ -345,9 +345,12 @@ class RecorderNode(Node):
         if topic == CLOCK:
             # The step's other messages, published before this /clock, go in first, at
             # the time before it, as they would have as they came.
-            self._take_polled()
+            self._take_queued(self._polled_topics)
             if self._sets_clock:
                 self._set_clock(data)
+            self._record(topic, data, info)
+            self._look_again_if_lagging()
+            return
         self._record(topic, data, info)
 
     def _record(self, topic: str, data: bytes, info: dict) -> None:
@@ -408,12 +411,13 @@ class RecorderNode(Node):
                 continue  # destroyed meanwhile (shutting down)
 
     def _take_polled(self) -> None:
-        """Take the polled topics' messages; if a step message is still on its way (its
-        topic's stamp behind another's), look again in RETRY_S rather than at the next
-        /clock, which the simulator sends only once this step is acknowledged."""
-        if not self._polled_topics:
-            return
         self._take_queued(self._polled_topics)
+        self._look_again_if_lagging()
+
+    def _look_again_if_lagging(self) -> None:
+        """If a step message is still on its way (its topic's stamp behind another's),
+        look again in RETRY_S rather than at the next /clock, which the simulator sends
+        only once this step is acknowledged."""
         if self._retry is not None and self._retry.is_canceled() and self.session.lagging():
             self._retries_left = RETRIES
             self._retry.reset()

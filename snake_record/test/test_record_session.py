@@ -134,6 +134,23 @@ def test_the_step_ack_is_the_oldest_latest_stamp_of_the_step_topics():
     assert s.acknowledge() == 20
 
 
+def test_lagging_while_a_step_topic_is_behind_another_and_not_before_every_named_topic():
+    s = session(steps=("/clock", "/js"), topics=("/clock", "/js", "/named"),
+                required=("/named",))  # fmt: skip
+    s.receive("/clock", cdr(0, 10), info(1), 1)
+    assert not s.lagging()  # a named topic not heard yet: nothing to acknowledge anyway
+    s.receive("/named", cdr(0, 0), info(1), 1)
+    s.acknowledge()  # complete now: counting starts again from here
+    assert not s.lagging()  # nothing taken since
+    s.receive("/clock", cdr(0, 20), info(2), 1)
+    assert s.lagging()  # /js of that step has not come
+    s.receive("/js", cdr(0, 10), info(1), 1)
+    assert s.lagging()  # /js at 10, /clock at 20
+    s.receive("/js", cdr(0, 20), info(2), 1)
+    assert not s.lagging() and s.acknowledge() == 20
+    assert not session(steps=()).lagging()
+
+
 def test_a_step_message_without_a_stamp_acknowledges_nothing_and_is_still_written():
     s = session(steps=("/a",))
     s.receive("/a", cdr(0, 10), info(1), 1)
