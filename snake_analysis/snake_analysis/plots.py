@@ -18,6 +18,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 
 from snake_analysis import friction as fr
+from snake_analysis.lengths import displacement_text
 from snake_analysis.recording import GaitSeries, JointSeries, Recording
 
 STYLE = {
@@ -404,7 +405,7 @@ def stability_matrix(conditions: Sequence[dict], path: Path) -> Path:
             slips = c.get("slip_count")
             # every cell's displacement; "(< res)" below the DIC resolution
             below = "\n(< res)" if 1e3 * d <= floor_mm else ""
-            text[(r, k)] = f"{1e3 * d:.2f}" + below + (f"\n{slips} slip" if slips else "")
+            text[(r, k)] = displacement_text(d, 2) + below + (f"\n{slips} slip" if slips else "")
     fig, axes = _figure(max(4.5, 1.6 + 0.75 * len(cols)), 1.3 + 0.32 * len(rows))
     ax = axes[0, 0]
     from matplotlib.colors import ListedColormap
@@ -418,7 +419,8 @@ def stability_matrix(conditions: Sequence[dict], path: Path) -> Path:
     ax.set_title("Anchor stability")
     ax.set_xlabel(
         "green: stable, red: failed, white: not analysed\n"
-        "max anchor displacement [mm] over the run; (< res): below 1/6 mm; n slip: phases",
+        "max anchor displacement [mm, or m where marked] over the run; (< res): below 1/6 mm; "
+        "n slip: phases",
         fontsize=7,
     )
     return save(fig, path)

@@ -15,6 +15,7 @@ from typing import TextIO
 
 from snake_common.params import BY_NAME
 
+from snake_analysis.lengths import displacement_text
 from snake_analysis.results import Kind
 
 
@@ -178,7 +179,7 @@ def stability(summary: dict) -> list[str]:
         d = c.get("max_anchor_displacement_m")
         mark = {True: "ok", False: "FAIL", None: "err"}[c.get("stable")]
         cell[(str(c["pipe"]), c["slope_deg"], c["curve"], c["voltage"])] = (
-            mark if d is None else f"{mark} {_mm(d)}"
+            mark if d is None else f"{mark} {displacement_text(d)}"
         )
     header = ["pipe, slope"] + [f"{c} {v:g} V" if v is not None else str(c) for c, v in cols]
     rows = []
@@ -190,7 +191,8 @@ def stability(summary: dict) -> list[str]:
     stable = sum(1 for c in conds if c.get("stable"))
     return [
         f"stability: {stable} of {len(conds)} conditions stable; each cell: ok/FAIL and the "
-        f"largest anchored-module displacement in mm (stable below {limit}; err: not analysed)",
+        f"largest anchored-module displacement in mm, or in m where marked (stable below "
+        f"{limit}; err: not analysed)",
         *_table(header, rows),
     ]
 

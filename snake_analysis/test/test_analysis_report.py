@@ -69,6 +69,17 @@ def test_stability_matrix_as_text(tmp_path):
     assert lines[3].split() == ["rectangular", "30", "deg", "FAIL", "10.0"]
 
 
+def test_a_slide_of_a_metre_or_more_is_shown_in_metres():
+    conds = [
+        {"pipe": "circular", "slope_deg": 40.0, "curve": "cycloid", "voltage": v,
+         "max_anchor_displacement_m": d, "stable": False, "threshold_m": 0.0025}
+        for v, d in ((4.0, 248.3363), (8.0, 0.9994))
+    ]  # fmt: skip
+    lines = report.stability({"conditions": conds})
+    assert lines[2].split() == ["circular", "40", "deg", "FAIL", "248.3", "m", "FAIL", "999.4"]
+    assert "in mm, or in m where marked" in lines[0]
+
+
 def test_rectilinear_one_row_per_surface(tmp_path):
     recs = []
     for surface, adv in (("dry", 0.08), ("oil", 0.06)):
