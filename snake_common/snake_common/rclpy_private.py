@@ -18,10 +18,11 @@ different rclpy build degrades to the fallback instead of failing at import.
   _wait_for_ready_callbacks and uses the executor's task list, work tracker,
   guard conditions and take functions. Fallback: an rclpy whose executor lacks
   them gets rclpy's handler and rclpy's wait.
-- polled_group() and take_all(): subscriptions that no executor waits on, whose
-  node takes what has arrived when it needs it (gait_planner at its tick), through
-  the handle's take_message as rclpy's executor does. Fallback: None, an ordinary
-  subscription whose callback the executor runs per message.
+- polled_group(), taker() and take_all(): subscriptions that no executor waits on,
+  whose node takes what has arrived when it needs it (gait_planner at its tick, a
+  paced recorder at /clock), and the recorder's batches, through the handle's
+  take_message as rclpy's executor does. Fallback: None, an ordinary subscription
+  whose callback the executor runs per message.
 """
 
 from __future__ import annotations
@@ -118,12 +119,26 @@ def polled_group() -> Polled | None:
     return Polled() if handle is not None and hasattr(handle, "take_message") else None
 
 
+def taker(subscription):
+    """A function taking subscription's next queued (message, info), or None when its queue
+    is empty; None if this rclpy's subscription handle cannot be taken from directly."""
+    handle = getattr(subscription, "handle", None)
+    if handle is None or not hasattr(handle, "take_message"):
+        return None
+
+    def take():
+        with handle:
+            return handle.take_message(subscription.msg_type, subscription.raw)
+
+    return take
+
+
 def take_all(subscription) -> list:
     """Every message waiting in subscription's queue, oldest first (bytes if raw)."""
+    take = taker(subscription)
     taken = []
-    with subscription.handle:
-        while got := subscription.handle.take_message(subscription.msg_type, subscription.raw):
-            taken.append(got[0])
+    while got := take():
+        taken.append(got[0])
     return taken
 
 

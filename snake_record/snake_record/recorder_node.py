@@ -26,7 +26,7 @@ from rclpy.serialization import serialize_message
 from rclpy.time import Time
 from snake_common.diagnostics import diagnostics_msg
 from snake_common.health import Health
-from snake_common.rclpy_private import drop_clock_subscription, polled_group
+from snake_common.rclpy_private import drop_clock_subscription, polled_group, taker
 from snake_common.ros_params import declare
 from snake_common.stamps import cdr_stamp_ns, split_nanoseconds
 from snake_common.step_path import subscription_events
@@ -60,7 +60,11 @@ DEFAULT_NAMESPACE = "/snake"
 
 OUTPUT = "recorder.output"
 STEP_RECEIVED = "step_received"  # docs/design.md "Extensions"
-BATCH = 64  # messages taken from one subscription per executor wake-up
+# Messages taken from one subscription per executor wake-up, not one: rclpy's executor takes
+# one per ready subscription and then rebuilds its wait set, which costs far more than the
+# message (a flooded recorder spent most of its time in _wait_for_ready_callbacks,
+# docs/recorder.md "Throughput"). An rclpy without the handle's take gets one per wake-up.
+BATCH = 64
 DRAIN_S = 2.0  # s: at most this long to take what is still queued when stopping
 DIAGNOSTICS = "/diagnostics"
 # A paced recorder wakes on /clock, the simulator's last message of a step, and takes the
@@ -68,26 +72,6 @@ DIAGNOSTICS = "/diagnostics"
 CLOCK = "/clock"
 RETRY_S = 0.001  # s: how soon a polling recorder looks again for a step message on its way
 RETRIES = 50  # looks per wait at most; then the discovery timer's (a topic that went silent)
-
-
-def _batch_taker(sub):
-    """A function taking the subscription's next queued message, or None if rclpy has none.
-
-    rclpy's executor takes one message per ready subscription and then rebuilds its wait
-    set, which costs far more than the message (a flooded recorder spent most of its time in
-    _wait_for_ready_callbacks, docs/recorder.md "Throughput"). The callback therefore takes
-    what else is queued, with the call the executor itself makes (Subscription.handle,
-    take_message); an rclpy without them gets one message per wake-up, as before.
-    """
-    handle = getattr(sub, "handle", None)
-    if handle is None or not hasattr(handle, "take_message"):
-        return None
-
-    def take():
-        with handle:
-            return handle.take_message(sub.msg_type, sub.raw)
-
-    return take
 
 
 class RecorderNode(Node):
@@ -291,7 +275,7 @@ class RecorderNode(Node):
             raw=True,
             callback_group=self._polled if polled else None,
         )
-        self._takers[topic] = _batch_taker(self._subs[topic])
+        self._takers[topic] = taker(self._subs[topic])
         if polled:
             self._polled_topics.append(topic)
         elif topic == CLOCK and self._polled is not None and self._sim_time:
