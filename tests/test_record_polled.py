@@ -63,9 +63,10 @@ def clock(ns: int) -> Clock:
     return msg
 
 
-def run_steps(recorder, sim, executor, clock_first: bool) -> list[int]:
+def run_steps(sim, executor, clock_first: bool) -> tuple[list[int], float]:
     """STEPS steps as kinematic_sim sends them (step topics, then /clock; or /clock
-    first), each sent once the last was acknowledged; the acknowledgements heard."""
+    first), each sent once the last was acknowledged: (the acknowledgements heard, the
+    callbacks the executor ran per step)."""
     a = sim.create_publisher(Header, "a", 10)
     b = sim.create_publisher(Header, "b", 10)  # a topic that is recorded, not a step's
     tick = sim.create_publisher(Clock, "/clock", 10)
@@ -92,8 +93,7 @@ def run_steps(recorder, sim, executor, clock_first: bool) -> list[int]:
     for k in range(1, STEPS + 1):
         send(k * DT_NS)
         spin_until(lambda k=k: acks and acks[-1] >= k * DT_NS, f"step {k} acknowledged")
-    recorder.callbacks_per_step = (executor.lean_handlers - handlers) / STEPS
-    return acks
+    return acks, (executor.lean_handlers - handlers) / STEPS
 
 
 def bag_counts(recorder) -> dict[str, list[int]]:
@@ -109,13 +109,13 @@ def bag_counts(recorder) -> dict[str, list[int]]:
 
 def test_a_paced_recorder_wakes_once_per_step_and_records_every_message(paced):
     recorder, sim, executor = paced
-    run_steps(recorder, sim, executor, clock_first=False)
+    _, callbacks_per_step = run_steps(sim, executor, clock_first=False)
     polled = {t for t, s in recorder._subs.items() if isinstance(s.callback_group, Polled)}
     assert polled == {"/snake/a", "/snake/b"}
     # Without polling: a, b, /clock and rclpy's own /clock subscription, each a callback
     # the executor runs, and the stand-in's step_received one more. Polled: /clock's and
     # step_received's (and the discovery timer's now and then).
-    assert recorder.callbacks_per_step <= 2.5, recorder.callbacks_per_step
+    assert callbacks_per_step <= 2.5, callbacks_per_step
     stamps = bag_counts(recorder)
     steps = [k * DT_NS for k in range(1, STEPS + 1)]
     for topic in ("/snake/a", "/snake/b", "/clock"):
@@ -124,7 +124,7 @@ def test_a_paced_recorder_wakes_once_per_step_and_records_every_message(paced):
 
 def test_a_step_message_after_its_clock_is_still_taken_and_acknowledged(paced):
     recorder, sim, executor = paced
-    acks = run_steps(recorder, sim, executor, clock_first=True)
+    acks, _ = run_steps(sim, executor, clock_first=True)
     assert acks[-1] == STEPS * DT_NS
     assert recorder.retries > 0  # the look-again took them, not a later /clock
     stamps = bag_counts(recorder)
