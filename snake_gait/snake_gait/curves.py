@@ -119,6 +119,7 @@ class CurveFit:
     module_errors: tuple[float, ...] = ()
     module_rms: tuple[float, ...] = ()  # per module, RMS distance of its points, m
     stretch: float = 1.0  # factor on the fitted slopes that makes the chain reach the far wall
+    converged: bool = True  # fit_modules: its stopping test was met within FIT_EVALUATIONS
 
 
 def lay_modules(
@@ -293,6 +294,13 @@ def anchor_curve(
 # Weight of a joint's excursion beyond a wall against the curve distances (both m):
 # the fit keeps the joints in the pipe.
 WALL_WEIGHT = 1e4
+# The fit stops when a step changes the headings by less than this, relative to
+# them: at headings below 1 rad and 0.13 m modules, joints that move less than
+# about 13 nm, far below anything the gait or the DIC (1/6 mm) resolves. Tighter
+# (it was 1e-10), the Gaussian's fit crawled along the kink of a joint meeting a
+# wall until the evaluation cap, unconverged, 1.4e-6 rad away and 40x slower.
+FIT_XTOL = 1e-7
+FIT_EVALUATIONS = 200
 
 
 def fit_modules(curve: AnchorCurve, lengths, samples_per_module: int = 16) -> CurveFit:
@@ -340,8 +348,9 @@ def _fit_modules(curve: AnchorCurve, lengths: tuple, samples_per_module: int) ->
     limit = math.pi / 2.0
     start = np.clip(laid.slopes, -limit, limit)
     best = least_squares(
-        residual, start, bounds=(-limit, limit), x_scale=0.1, xtol=1e-10, max_nfev=200
-    )
+        residual, start, bounds=(-limit, limit), x_scale=0.1, xtol=FIT_XTOL,
+        max_nfev=FIT_EVALUATIONS,
+    )  # fmt: skip
     slopes = best.x
     joints = chain(slopes)
     pts = module_points(joints)
@@ -362,6 +371,7 @@ def _fit_modules(curve: AnchorCurve, lengths: tuple, samples_per_module: int) ->
         wall_gap=max(half - float(np.max(joints[:, 1])), 0.0),
         module_errors=tuple(errors),
         module_rms=tuple(rms),
+        converged=bool(best.status > 0),
     )
 
 
@@ -392,7 +402,7 @@ def reach_far_wall(fit: CurveFit, lengths, width: float) -> CurveFit:
     joints = np.vstack([fit.joints[0], fit.joints[0] + np.cumsum(steps, axis=0)])
     return CurveFit(
         joints, fit.parameters, slopes, fit.fit_error, 0.0, fit.module_errors, fit.module_rms,
-        factor,
+        factor, fit.converged,
     )  # fmt: skip
 
 

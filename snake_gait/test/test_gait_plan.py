@@ -439,6 +439,15 @@ def test_at_f_4_the_three_curves_give_different_anchors():
         assert plan.fit_error == pytest.approx(max(errors))
 
 
+@pytest.mark.parametrize("pipe", ["rectangular", "circular"])
+@pytest.mark.parametrize("curve", CURVES)
+def test_every_anchor_fit_of_the_stability_set_up_converges(curve, pipe):
+    # the Gaussian's fit used to end at the evaluation cap, not at its stopping test
+    plan = build_plan(resolve_gait({"gait.pattern": "anchor_test", "gait.anchor_modules": 4,
+                                    "gait.anchor_curve": curve, "pipe.shape": pipe}))  # fmt: skip
+    assert plan.anchor.fit.converged
+
+
 def test_at_f_3_triangle_and_gaussian_coincide_as_geometry_forces():
     # two curve modules, the first ending on the far wall and the second on the
     # foot's wall, have slopes +-asin(D/L) whatever the curve (docs/gait.md)
