@@ -18,6 +18,10 @@ from snake_record.qos import Qos, load_profiles
 
 VERSION = 9
 METADATA_FILE = "metadata.yaml"
+# libyaml's parser where PyYAML was built with it (its wheels are): the same safe
+# subset, about ten times faster than the pure-Python one; an analysis reads every
+# bag's metadata several times (topics, parameters, condition, warnings).
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 ROS_DISTRO = os.environ.get("ROS_DISTRO", "jazzy") or "jazzy"
 
 
@@ -180,7 +184,7 @@ def read_metadata(bag_dir: str | os.PathLike) -> BagMetadata:
     """The metadata.yaml of a bag directory; BagReadError if it cannot be read."""
     path = Path(bag_dir) / METADATA_FILE
     try:
-        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+        doc = yaml.load(path.read_text(encoding="utf-8"), Loader=_LOADER)
     except OSError as exc:
         raise BagReadError(f"cannot read {path}: {exc.strerror}") from exc
     except yaml.YAMLError as exc:
