@@ -398,3 +398,18 @@ def test_autostart_comes_up_active_and_bad_parameters_are_refused(rig_factory):
     assert not set_double("driver.range_min", 0.5).successful  # above driver.range_max
     assert not set_double("driver.cycle_rate_hz", -1.0).successful
     assert set_double("driver.cycle_rate_hz", 50.0).successful
+
+
+def test_a_driver_and_a_sim_in_one_namespace_each_name_the_other(rig_factory):
+    # the hand-started graph's mistake: the robot's driver and the simulator side by side
+    rig = rig_factory()
+    rig.activate()
+    sim = rig.graph.start("kinematic_sim")
+    sim.wait_for_output(r"kinematic_sim ready", timeout=30)
+    values = rig.bus_diagnostics(
+        lambda v: v.get("other_robot_publishers") == "/snake/kinematic_sim", timeout=15
+    )
+    assert values["other_robot_publishers"] == "/snake/kinematic_sim"
+    sim.wait_for_output(r"another node publishes joint_states: /snake/bus_driver", timeout=15)
+    sim.stop()
+    rig.bus_diagnostics(lambda v: v.get("other_robot_publishers") == "", timeout=15)

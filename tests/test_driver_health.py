@@ -13,6 +13,7 @@ import threading
 
 import pytest
 from harness import wait_until
+from snake_common.robot_peers import RobotPeers
 from snake_driver.bus import BusStats
 from snake_driver.commands import JointLimits, Target
 from snake_driver.driver import BusDriver, DriverConfig
@@ -101,6 +102,16 @@ def test_the_bus_status_names_the_worst_condition(changes, level, words):
     bus = report(view(**changes))[0]
     assert bus.name == "bus_driver: bus"
     assert bus.level is level and words in bus.message
+
+
+def test_another_robot_in_the_graph_is_a_warning_below_the_buss_errors():
+    peers = RobotPeers("/snake/bus_driver")
+    peers.update([("bus_driver", "/snake"), ("kinematic_sim", "/snake")])
+    bus = report(view(estop=True), peers)[0]
+    assert bus.level is Level.WARN and bus.message == peers.message()
+    assert bus.values["other_robot_publishers"] == "/snake/kinematic_sim"
+    assert report(view(silent=frozenset({3})), peers)[0].level is Level.ERROR
+    assert report(view())[0].values["other_robot_publishers"] == ""
 
 
 def test_each_module_reports_silence_or_its_alert_bits():

@@ -4,7 +4,7 @@ import math
 import threading
 
 import pytest
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from harness import wait_until
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
@@ -68,6 +68,23 @@ def test_publishes_every_topic_of_the_robot(graph):
     assert all(m.header.frame_id == "pipe" for m in markers.markers)
     diag = graph.wait_for_message("/diagnostics", DiagnosticArray, timeout=10)
     assert diag_value(diag, "mode") == "realtime"
+
+
+def test_another_publisher_of_joint_states_is_named_on_diagnostics_until_it_goes(graph):
+    start(graph)
+    probe = graph.node.get_fully_qualified_name()
+    pub = graph.publisher(JointState, f"{NS}/joint_states", 10)  # a second robot, as it were
+
+    def others_are(value):
+        return lambda m: diag_value(m, "other_robot_publishers") == value
+
+    diag = graph.wait_for_message("/diagnostics", DiagnosticArray, others_are(probe), timeout=15)
+    status = next(s for s in diag.status if s.name.startswith("kinematic_sim"))
+    assert status.level == DiagnosticStatus.WARN
+    assert status.message.startswith(f"another node publishes joint_states: {probe}")
+    graph.destroy(pub)
+    diag = graph.wait_for_message("/diagnostics", DiagnosticArray, others_are(""), timeout=15)
+    assert diag.status[0].level == DiagnosticStatus.OK
 
 
 def test_a_linear_command_moves_the_head_and_range_follows(graph):

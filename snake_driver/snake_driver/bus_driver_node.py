@@ -22,6 +22,7 @@ from snake_common.diagnostics import diagnostics_msg
 from snake_common.node_main import run_node
 from snake_common.params import ROBOT, ParameterError
 from snake_common.rclpy_private import lifecycle_state
+from snake_common.robot_peers import ROBOT_TOPIC, RobotPeers
 from snake_common.ros_params import current, declare
 from std_srvs.srv import Trigger
 
@@ -50,6 +51,9 @@ class BusDriverNode(LifecycleNode):
         self._pubs: dict = {}
         self._sub = None
         self._diag_timer = None
+        # Another stand-in for the robot here (a sim, a second driver): checked with the
+        # diagnostics, so from configure on (snake_common.robot_peers).
+        self.peers = RobotPeers(self.get_fully_qualified_name())
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", QOS_DEPTH)
         self.create_service(Trigger, "~/estop", self._on_estop)
         self.create_service(Trigger, "~/reset_estop", self._on_reset_estop)
@@ -240,8 +244,9 @@ class BusDriverNode(LifecycleNode):
         driver = self.driver
         if driver is None:
             return
+        self.peers.check(self.get_publishers_info_by_topic(ROBOT_TOPIC), self.get_logger())
         stamp = self.get_clock().now().to_msg()
-        self._diag_pub.publish(diagnostics_msg(stamp, health.report(driver.view())))
+        self._diag_pub.publish(diagnostics_msg(stamp, health.report(driver.view(), self.peers)))
 
 
 def main(args=None) -> None:

@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from snake_common.health import Health, Level
+from snake_common.robot_peers import RobotPeers
 
 from snake_driver import protocol as p
 from snake_driver.bus import BusStats
@@ -44,12 +45,15 @@ class DriverView:
     wire_limit_hz: float
 
 
-def bus_level(view: DriverView) -> tuple[Level, str]:
-    """The bus's level and message: the worst condition wins."""
+def bus_level(view: DriverView, peers: str = "") -> tuple[Level, str]:
+    """The bus's level and message: the worst condition wins. peers: another node
+    publishing the robot's measurements (RobotPeers.message), "" for none."""
     if not view.link_up:
         return Level.ERROR, f"bus adapter lost: {view.port}; reconnecting"
     if view.silent:
         return Level.ERROR, f"silent module(s): {', '.join(map(str, sorted(view.silent)))}"
+    if peers:
+        return Level.WARN, peers
     if view.estop:
         return Level.WARN, "e-stop latched (torque off)"
     if not view.active:
@@ -69,10 +73,12 @@ def module_level(view: DriverView, module_id: int) -> tuple[Level, str]:
     return Level.OK, "ok"
 
 
-def report(view: DriverView) -> list[Health]:
-    """The bus's status, then one per configured module."""
+def report(view: DriverView, peers: RobotPeers | None = None) -> list[Health]:
+    """The bus's status, then one per configured module; peers: the other publishers
+    of the robot's measurements the node found."""
     stats = view.stats
-    level, message = bus_level(view)
+    peers = peers or RobotPeers("")
+    level, message = bus_level(view, peers.message())
     values = {
         "port": view.port,
         "baud": view.baud,
@@ -99,6 +105,7 @@ def report(view: DriverView) -> list[Health]:
         "reconnects": view.reconnects,
         "estop": view.estop,
         "holding": view.holding,
+        "other_robot_publishers": peers.value(),
     }
     out = [Health("bus_driver: bus", view.port, level, message, values)]
     for module_id in view.ids:

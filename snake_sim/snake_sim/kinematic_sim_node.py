@@ -35,6 +35,7 @@ from sensor_msgs.msg import JointState, Range
 from snake_common.node_main import run_node
 from snake_common.params import SHARED
 from snake_common.rclpy_private import drop_clock_subscription
+from snake_common.robot_peers import CHECK_PERIOD_S, ROBOT_TOPIC, RobotPeers
 from snake_common.step_path import publisher_events, subscription_events
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
@@ -131,6 +132,12 @@ class KinematicSim(Node):
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(Trigger, "~/release", self._on_release)
         self.create_service(Trigger, "~/hold", self._on_hold)
+        # Another stand-in for the robot here, e.g. a second sim or a bus_driver: wall
+        # clock, so that it is seen while sim time stands still too.
+        self.peers = RobotPeers(self.get_fully_qualified_name())
+        self.create_timer(
+            CHECK_PERIOD_S, self._check_peers, clock=Clock(clock_type=ClockType.STEADY_TIME)
+        )
         if self.fast:
             # This node is the clock: it sets its own (for rclpy's users of it) rather
             # than take back every tick it publishes.
@@ -281,6 +288,11 @@ class KinematicSim(Node):
         # At once, not at the next period: whoever records the run sees the count.
         self.pub_diag.publish(self._diagnostics(self._stamp(), self.model.snapshot))
 
+    def _check_peers(self) -> None:
+        found = self.get_publishers_info_by_topic(ROBOT_TOPIC)
+        if self.peers.check(found, self.get_logger()):
+            self.pub_diag.publish(self._diagnostics(self._stamp(), self.model.snapshot))
+
     def _publish_clock(self) -> None:
         msg = conversions.clock_msg(self.clock_time)
         self.pub_clock.publish(msg)
@@ -328,6 +340,7 @@ class KinematicSim(Node):
         level, message, values = model_report(
             self.mode, self.lock, watch.rejected, snap, self.model.config, self.solver,
             watch.holding, self.clock_time - self.clock_start, time.monotonic() - self.wall_start,
+            self.peers,
         )  # fmt: skip
         return conversions.diagnostics_msg(stamp, f"{NAME}: model", level, message, values)
 

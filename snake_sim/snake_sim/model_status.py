@@ -9,6 +9,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 from snake_common.health import Level
+from snake_common.robot_peers import RobotPeers
 
 from snake_sim.model import SimConfig, Snapshot
 from snake_sim.solver_health import SolverHealth
@@ -16,11 +17,18 @@ from snake_sim.step_lock import Event, StepLock
 
 
 def model_status(
-    runaway: bool, solver_failed_steps: int, rejected_commands: int, stale: bool
+    runaway: bool,
+    solver_failed_steps: int,
+    rejected_commands: int,
+    stale: bool,
+    peers: str = "",
 ) -> tuple[Level, str]:
-    """The level and message of the model's status: the first that holds of a robot
+    """The level and message of the model's status: the first that holds of another
+    node publishing the robot's measurements (peers, RobotPeers.message), a robot
     sliding (friction cannot hold it), failed solver steps, rejected joint commands,
     and stale commands (holding position); else OK, running."""
+    if peers:
+        return Level.WARN, peers
     if runaway:
         return Level.WARN, "friction cannot hold the robot: sliding"
     if solver_failed_steps:
@@ -48,13 +56,15 @@ def model_report(
     stale: bool,
     sim_elapsed: float,
     wall_elapsed: float,
+    peers: RobotPeers | None = None,
 ) -> tuple[Level, str, dict]:
     """The model status (model_status) and its values on /diagnostics: the mode, sim
     time and steps, the real-time factor since the run began, rejected commands (in
     all and per reason), the lock's timeouts, the actuators and walls of this step,
     the configuration's supply, pipe and friction model, and the solver's counts."""
     total = sum(rejected.values())
-    level, message = model_status(snap.runaway, solver.failed_steps, total, stale)
+    peers = peers or RobotPeers("")
+    level, message = model_status(snap.runaway, solver.failed_steps, total, stale, peers.message())
     values = {
         "mode": str(mode),
         "sim_time": f"{lock.time:.3f}",
@@ -72,5 +82,6 @@ def model_report(
         "pipe": f"{config.pipe.shape} d={config.pipe.diameter}",
         "friction_model": config.friction.model,
         **solver.values(),
+        "other_robot_publishers": peers.value(),
     }
     return level, message, values

@@ -79,6 +79,11 @@ def test_model_status_names_the_worst_reason(runaway, failed, rejected, stale, e
     assert model_status(runaway, failed, rejected, stale) == expected
 
 
+def test_another_robot_in_the_graph_comes_before_every_other_reason():
+    peers = "another node publishes joint_states: /snake/bus_driver (...)"
+    assert model_status(True, 1, 2, True, peers) == (Level.WARN, peers)
+
+
 def test_real_time_factor():
     assert real_time_factor(3.0, 2.0) == "1.500"
     assert real_time_factor(3.0, 0.0) == "0"
