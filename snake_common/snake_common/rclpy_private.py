@@ -47,7 +47,6 @@ from rclpy.executors import (
 from rclpy.guard_condition import GuardCondition
 from rclpy.service import Service
 from rclpy.subscription import Subscription
-from rclpy.task import Task
 from rclpy.timer import Timer
 from rclpy.utilities import timeout_sec_to_nsec
 
@@ -408,21 +407,53 @@ class OneThreadExecutor(SingleThreadedExecutor):
             return super()._make_handler(entity, node, take_from_wait_list)
         self.lean_handlers += 1
         entity._executor_event = True  # as rclpy's: not waited on again until taken
+        return _RunNow(entity, take_from_wait_list, self._is_shutdown, self._work_tracker)
 
-        async def handler(entity, is_shutdown, work_tracker):
-            if is_shutdown or not entity.callback_group.beginning_execution(entity):
-                entity._executor_event = False
-                return
-            with work_tracker:
-                call = take_from_wait_list(entity)
-                entity._executor_event = False
-                try:
-                    if call is not None:
-                        await call()
-                finally:
-                    entity.callback_group.ending_execution(entity)
 
-        task = Task(handler, (entity, self._is_shutdown, self._work_tracker), executor=self)
-        with self._tasks_lock:
-            self._tasks.append((task, entity, node))
-        return task
+class _RunNow:
+    """A plain callback's handler, run when called: rclpy's handler is a Task that
+    the executor lists, schedules and later sweeps from its list, for a callback that
+    cannot suspend (a plain function's await_or_execute returns at once). What
+    SingleThreadedExecutor._spin_once_impl asks of a handler: call it, then
+    exception() and result(); an exception of the callback propagates from the call."""
+
+    __slots__ = ("entity", "is_shutdown", "take", "work_tracker")
+
+    def __init__(self, entity, take, is_shutdown, work_tracker):
+        self.entity, self.take = entity, take
+        self.is_shutdown, self.work_tracker = is_shutdown, work_tracker
+
+    def __call__(self) -> None:
+        entity = self.entity
+        group = entity.callback_group
+        if self.is_shutdown or not group.beginning_execution(entity):
+            entity._executor_event = False
+            return
+        with self.work_tracker:
+            call = self.take(entity)
+            entity._executor_event = False
+            try:
+                if call is not None:
+                    _run_to_end(call())
+            finally:
+                group.ending_execution(entity)
+
+    def exception(self):
+        return None
+
+    def result(self):
+        return None
+
+    def done(self) -> bool:
+        return True
+
+
+def _run_to_end(coroutine) -> None:
+    """Run the take functions' _execute coroutine of a plain callback: it returns at
+    its first step, since nothing in it awaits anything that suspends."""
+    try:
+        coroutine.send(None)
+    except StopIteration:
+        return
+    coroutine.close()
+    raise RuntimeError("a plain callback's execution suspended (a coroutine callback?)")
