@@ -42,6 +42,7 @@ import numpy as np
 from scipy import sparse
 
 TOL = 1e-12  # the step's costs are ~1e-4 J: an absolute gap of 1e-12 is 1e-8 of them
+REFINE_TOL = 1e-11  # KKT residual at which a linear solve's refinement stops (see _settings)
 MIN_WEIGHT = 1e-12  # floor for cost coefficients (a zero one would leave a variable free)
 
 
@@ -151,6 +152,11 @@ def _settings() -> clarabel.DefaultSettings:
     s.tol_gap_abs = s.tol_gap_rel = s.tol_feas = TOL
     s.tol_ktratio = 1e-8
     s.max_iter = 80
+    # Each interior-point iteration refines its KKT solve until the residual is below
+    # this (absolute and relative to the right-hand side). Clarabel's defaults (1e-12,
+    # 1e-13) cost 4-8 % more of the step; at 1e-10, or with refinement off, a contact
+    # held at its friction limit creeps past the hand solution (docs/sim.md, "Numerics").
+    s.iterative_refinement_abstol = s.iterative_refinement_reltol = REFINE_TOL
     return s
 
 
