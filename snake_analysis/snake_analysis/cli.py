@@ -14,7 +14,7 @@ import queue
 import signal
 import sys
 import threading
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
 from pathlib import Path
 
@@ -32,6 +32,7 @@ from snake_common.processes import ProcessError
 from snake_analysis import analyses, experiments, report, run_warnings
 from snake_analysis import friction as fr
 from snake_analysis.domain_guard import DomainInUse
+from snake_analysis.preload import Preload
 from snake_analysis.recording import RecordingError
 from snake_analysis.results import Kind, write_summary
 from snake_analysis.runner import Graph, Progress, RunSpec, experiment_params, known_specs
@@ -274,6 +275,7 @@ def run_all(
     progress: Progress,
     failures: dict[int, str] | None = None,
     reuse: bool = True,
+    on_bag: Callable[[Path], None] = lambda bag: None,
 ) -> list[Path]:
     """Run every spec, up to `workers` at once, each worker with its own graph and domain.
 
@@ -281,7 +283,8 @@ def run_all(
     processes it already has (runner.Graph); a run that fails discards them (the
     next starts fresh ones). With a `failures` dict, a run that fails (not an
     interrupt) is noted there by index and the others go on (a sweep);
-    otherwise the first failure stops all.
+    otherwise the first failure stops all. on_bag(bag) is called with each bag
+    as its run has closed it (from the worker's thread: it must return at once).
     """
     from snake_analysis.experiment_node import ExperimentClient
 
@@ -308,6 +311,7 @@ def run_all(
                     return
                 try:
                     bags[i] = graph.run(spec)
+                    on_bag(bags[i])
                 except DomainInUse:
                     raise  # every later run would meet the other graph too
                 except ProcessError as exc:
@@ -345,24 +349,32 @@ def run_all(
     return [bags[i] for i in range(len(runs)) if i in bags]
 
 
-def _load(kind: str, bags: Sequence[Path]):
+def _reads(kind: str) -> dict:
+    """What the analysis reads of each bag: its warnings, its recording."""
     from snake_analysis.conversions import read_recording
 
-    return [read_recording(b, analyses.NEEDS[kind]) for b in bags]
+    return {
+        "warnings": run_warnings.bag_warnings,
+        "recording": lambda bag: read_recording(bag, analyses.NEEDS[kind]),
+    }
 
 
-def _analyse(kind: str, bags, out: Path, args, failed=()) -> dict:
+def _analyse(kind: str, bags, out: Path, args, failed=(), preload: Preload | None = None) -> dict:
+    """Analyse the bags (what preload read of them already, if given) into out."""
     kw = {"failed": list(failed)} if failed else {}
     if kind == Kind.STABILITY:
         kw["threshold_m"] = args.threshold
     if kind == Kind.FRICTION:
         kw["criterion"] = args.criterion
+    reads = _reads(kind)
+    if preload is not None:
+        reads = {name: preload.reader(name) for name in reads}
     try:
-        warnings = run_warnings.gate(bags, failed, args.allow_loss)
+        warnings = run_warnings.gate(bags, failed, args.allow_loss, reads["warnings"])
     except run_warnings.LossRefused as exc:
         write_summary(out, {"experiment": kind, "analysed": False, "warnings": exc.warnings})
         raise
-    summary = analyses.analyse(kind, _load(kind, bags), out, **kw)
+    summary = analyses.analyse(kind, [reads["recording"](b) for b in bags], out, **kw)
     summary["warnings"] = warnings + summary["warnings"]  # + the defaults assumed
     write_summary(out, summary)
     return summary
@@ -417,7 +429,9 @@ def experiment_main(argv: Sequence[str] | None = None) -> int:
         # Only the sweep reuses its graphs (its conditions differ in parameters that
         # the sim and the gait take on reset); the other experiments run few graphs.
         reuse = args.kind == Kind.STABILITY and not args.fresh_graphs
-        bags = run_all(runs, out, workers, progress, failures, reuse)
+        # Each bag is read for the analysis as its run ends, while the others run.
+        preload = Preload(_reads(args.kind))
+        bags = run_all(runs, out, workers, progress, failures, reuse, preload.add)
         failed = [
             {**runs[i].condition, "bag": runs[i].name, "error": msg}
             for i, msg in sorted((failures or {}).items())
@@ -425,7 +439,7 @@ def experiment_main(argv: Sequence[str] | None = None) -> int:
         if not bags:
             raise ProcessError(f"every condition failed, first: {failed[0]['error']}")
         progress.done(args.kind, f"recorded {len(bags)} bag(s); analysing")
-        summary = _analyse(args.kind, bags, out, args, failed)
+        summary = _analyse(args.kind, bags, out, args, failed, preload)
     except KeyboardInterrupt as exc:
         how = "terminated" if isinstance(exc, Terminated) else "interrupted"
         return _fail(prog, f"{how}; nodes stopped, bags so far kept in {out}",

@@ -85,9 +85,10 @@ def unanalysable(failed: Iterable[dict]) -> list[dict]:
     ]
 
 
-def collect(bags: Sequence[Path], failed: Iterable[dict] = ()) -> list[dict]:
-    """Every warning of a set of bags and failed conditions, bag by bag."""
-    found = [w for bag in bags for w in bag_warnings(bag)]
+def collect(bags: Sequence[Path], failed: Iterable[dict] = (), read=bag_warnings) -> list[dict]:
+    """Every warning of a set of bags and failed conditions, bag by bag (read: a
+    bag's warnings, bag_warnings or what a preload.Preload read of it)."""
+    found = [w for bag in bags for w in read(bag)]
     return found + unanalysable(failed)
 
 
@@ -123,9 +124,10 @@ def add_arguments(parser) -> None:
                              "a warning)")  # fmt: skip
 
 
-def gate(bags: Sequence[Path], failed: Iterable[dict], allow_loss: bool) -> list[dict]:
+def gate(bags: Sequence[Path], failed: Iterable[dict], allow_loss: bool,
+         read=bag_warnings) -> list[dict]:  # fmt: skip
     """The warnings of a run; LossRefused when a bag lost messages and that is not allowed."""
-    found = collect(bags, failed)
+    found = collect(bags, failed, read)
     refused = lossy(found)
     if refused and not allow_loss:
         raise LossRefused(
