@@ -18,7 +18,7 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
 from pathlib import Path
 
-from snake_common.domains import NoFreeDomainError, claim_domain_id
+from snake_common.domains import NoFreeDomainError, worker_domains
 from snake_common.params import (
     GaitPattern,
     ParameterError,
@@ -290,8 +290,7 @@ def run_all(
 
     workers = max(1, min(workers, len(runs)))
     own = os.environ.get("ROS_DOMAIN_ID")
-    first = int(own) if own and own.strip().isdigit() else claim_domain_id()
-    domains = [first] + [claim_domain_id() for _ in range(workers - 1)]
+    domains = worker_domains(workers, int(own) if own and own.strip().isdigit() else None)
     todo: queue.Queue[tuple[int, RunSpec]] = queue.Queue()
     for item in enumerate(runs):
         todo.put(item)

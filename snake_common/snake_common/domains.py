@@ -10,6 +10,7 @@ from __future__ import annotations
 import fcntl
 import os
 import tempfile
+from collections.abc import Collection
 from pathlib import Path
 from typing import IO
 
@@ -24,13 +25,15 @@ class NoFreeDomainError(RuntimeError):
     """Every domain id is held by another process."""
 
 
-def claim_domain_id() -> int:
-    """Hold a free ROS_DOMAIN_ID for the life of this process (or until released)."""
+def claim_domain_id(avoid: Collection[int] = ()) -> int:
+    """Hold a free ROS_DOMAIN_ID for the life of this process (or until released);
+    never one of avoid (a domain in use without a lock: the caller's own
+    ROS_DOMAIN_ID, which nobody claimed)."""
     LOCK_DIR.mkdir(parents=True, exist_ok=True)
     ids = list(DOMAIN_IDS)
     start = os.getpid() % len(ids)
     for domain in ids[start:] + ids[:start]:
-        if domain in _held:
+        if domain in _held or domain in avoid:
             continue
         handle = open(LOCK_DIR / f"{domain}.lock", "w")  # noqa: SIM115 - held while claimed
         try:
@@ -45,6 +48,17 @@ def claim_domain_id() -> int:
     raise NoFreeDomainError(
         f"no free ROS_DOMAIN_ID in {DOMAIN_IDS.start}-{DOMAIN_IDS.stop - 1}: all are held"
     )
+
+
+def worker_domains(count: int, own: int | None = None) -> list[int]:
+    """count distinct domains for graphs run side by side: own first (the caller's
+    ROS_DOMAIN_ID) if given, the others claimed. A claim could otherwise hand out
+    own itself, which nobody locked, and two graphs would share it."""
+    first = own if own is not None else claim_domain_id()
+    domains = [first]
+    while len(domains) < count:
+        domains.append(claim_domain_id(avoid=domains))
+    return domains
 
 
 def release_domain_id(domain: int) -> None:
