@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from snake_common import domains
 from snake_common.domains import DOMAIN_IDS, claim_domain_id, release_domain_id, worker_domains
+
+from snake_common import domains
 
 
 def test_a_worker_never_claims_the_callers_own_domain(monkeypatch):
