@@ -444,9 +444,6 @@ class _RunNow:
     def result(self):
         return None
 
-    def done(self) -> bool:
-        return True
-
 
 def _run_to_end(coroutine) -> None:
     """Run the take functions' _execute coroutine of a plain callback: it returns at
